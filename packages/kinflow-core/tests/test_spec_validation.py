@@ -1,0 +1,141 @@
+"""Bad gripper specs and URDFs give one clear error naming the file and the field."""
+
+from __future__ import annotations
+
+import pytest
+import yaml
+
+from kinflow.core import GripperSpec, GripperSpecError
+
+URDF = SPEC = write = None
+
+
+@pytest.fixture(autouse=True)
+def _tiny(tiny):
+    global URDF, SPEC, write
+    URDF, SPEC, write = tiny.URDF, tiny.SPEC, tiny.write
+
+def test_valid_spec_fills_dofs_from_urdf(tmp_path):
+    spec = GripperSpec.from_file(write(tmp_path))
+    d = spec.dofs[0]
+    assert (d.type, d.lower, d.upper, d.parent) == ("prismatic", 0.0, 0.03, "palm")
+    assert spec.couplings[0].joint == "j_right" and spec.couplings[0].leader == "j_left"
+    assert spec.contacts[0].normal == (0.0, -1.0, 0.0)
+    kinds = sorted(p.kind for p in spec.primitives)
+    assert kinds == ["box", "capsule", "sphere"]
+    cap = next(p for p in spec.primitives if p.kind == "capsule")
+    assert cap.size == pytest.approx((0.005, 0.015))  # same radius, same overall length
+
+
+def expect(tmp_path, match: str, field: str | None, spec=None, urdf=None, file="g.yaml"):
+    urdf = URDF if urdf is None else urdf
+    with pytest.raises(GripperSpecError) as ei:
+        GripperSpec.from_file(write(tmp_path, spec, urdf))
+    msg = str(ei.value)
+    assert file in msg, msg
+    if field is not None:
+        assert f"field '{field}'" in msg, msg
+    assert match in msg, msg
+    assert "\n" not in msg
+    return msg
+
+
+def mod(**kw):
+    s = yaml.safe_load(yaml.safe_dump(SPEC))
+    s.update(kw)
+    return s
+
+
+def test_unknown_dof_joint(tmp_path):
+    expect(tmp_path, "unknown joint 'j_middle'", "dofs[0].name", mod(dofs=[{"name": "j_middle"}]))
+
+
+def test_unknown_base_link(tmp_path):
+    expect(tmp_path, "unknown link 'hand'", "base_link", mod(base_link="hand"))
+
+
+def test_contact_outside_tree(tmp_path):
+    s = mod(contacts=[{"link": "elbow", "point": [0, 0, 0], "normal": [0, 0, 1]}])
+    expect(tmp_path, "link 'elbow' is not in the tree", "contacts[0].link", s)
+
+
+def test_zero_normal(tmp_path):
+    s = mod(contacts=[{"link": "tip", "point": [0, 0, 0], "normal": [0, 0, 0]}])
+    expect(tmp_path, "non-zero", "contacts[0].normal", s)
+
+
+def test_mimic_joint_as_dof(tmp_path):
+    expect(tmp_path, "mimics 'j_left'", "dofs[0].name", mod(dofs=[{"name": "j_right"}], motion={"open": {"j_right": 0.0}, "closed": {"j_right": 0.0}, "close_steps": 1}))
+
+
+def test_missing_dof(tmp_path):
+    urdf = URDF.replace('<mimic joint="j_left" multiplier="1" offset="0"/>', "")
+    expect(tmp_path, "neither a DoF nor a mimic", "dofs", urdf=urdf)
+
+
+def test_dof_type_mismatch(tmp_path):
+    expect(tmp_path, "the URDF joint is prismatic", "dofs[0].type", mod(dofs=[{"name": "j_left", "type": "revolute"}]))
+
+
+def test_inverted_limits_in_urdf(tmp_path):
+    urdf = URDF.replace('lower="0" upper="0.03" effort="10" velocity="1"/></joint>\n  <joint name="j_right"', 'lower="0.03" upper="0" effort="10" velocity="1"/></joint>\n  <joint name="j_right"')
+    expect(tmp_path, "inverted limits", "joint[j_left].limit", urdf=urdf, file="g.urdf")
+
+
+def test_limits_outside_urdf(tmp_path):
+    expect(tmp_path, "exceed the URDF", "dofs[0].lower", mod(dofs=[{"name": "j_left", "upper": 0.05}]))
+
+
+def test_motion_outside_limits(tmp_path):
+    expect(tmp_path, "outside the limits", "motion.open.j_left", mod(motion={"open": {"j_left": 0.1}, "closed": {"j_left": 0.0}, "close_steps": 1}))
+
+
+def test_motion_missing_dof(tmp_path):
+    expect(tmp_path, "one value per DoF", "motion.closed", mod(motion={"open": {"j_left": 0.0}, "closed": {}, "close_steps": 1}))
+
+
+def test_pydantic_error_names_field(tmp_path):
+    expect(tmp_path, "Field required", "motion", {k: v for k, v in SPEC.items() if k != "motion"})
+    expect(tmp_path, "greater than 0", "sim.kp", mod(sim={"kp": -1}))
+    expect(tmp_path, "Extra inputs", "colour", mod(colour="red"))
+
+
+def test_malformed_urdf(tmp_path):
+    expect(tmp_path, "malformed URDF", None, urdf="<robot name='x'><link name='a'>", file="g.urdf")
+
+
+def test_urdf_unknown_parent_link(tmp_path):
+    expect(tmp_path, "unknown link 'wrist'", "joint[j_left].parent", urdf=URDF.replace('<parent link="palm"/><child link="left"/>', '<parent link="wrist"/><child link="left"/>'), file="g.urdf")
+
+
+def test_urdf_mesh_geometry_rejected(tmp_path):
+    urdf = URDF.replace('<sphere radius="0.01"/>', '<mesh filename="finger.stl"/>')
+    expect(tmp_path, "no meshes", "link[right].collision[0]", urdf=urdf, file="g.urdf")
+
+
+def test_missing_urdf_file(tmp_path):
+    p = write(tmp_path)
+    (tmp_path / "g.urdf").unlink()
+    with pytest.raises(GripperSpecError, match="URDF file not found"):
+        GripperSpec.from_file(p)
+
+
+def test_invalid_yaml(tmp_path):
+    p = tmp_path / "g.yaml"
+    p.write_text("name: [unclosed")
+    with pytest.raises(GripperSpecError, match=r"g\.yaml: invalid YAML"):
+        GripperSpec.from_file(p)
+
+
+def test_actuator_on_unknown_joint(tmp_path):
+    s = mod(actuators=[{"name": "a", "joints": {"j_nope": 1.0}, "kp": 1, "force_limit": 1}])
+    expect(tmp_path, "unknown moving joint 'j_nope'", "actuators[0].joints", s)
+
+
+def test_normalize_roundtrip(tmp_path):
+    import numpy as np
+
+    spec = GripperSpec.from_file(write(tmp_path))
+    q = np.array([0.01])
+    assert spec.normalize(spec.lower)[0] == -1 and spec.normalize(spec.upper)[0] == 1
+    np.testing.assert_allclose(spec.denormalize(spec.normalize(q)), q)
