@@ -19,11 +19,43 @@ from ._gripper_spec import (
 from ._hookspecs import hookimpl
 from ._kinematics import GripperKinematics, build_kinematics
 from ._registry import GripperRegistry, Provider, ProviderFailure, registry
+from ._runlog import (
+    RunLog,
+    RunLogError,
+    RunRecord,
+    SceneEntity,
+    ScenePrimitive,
+    decode_point_cloud,
+    default_runs_dir,
+    read_run,
+)
+from ._scene import (
+    GraspSet,
+    MeshRef,
+    ObjectSpec,
+    PlacedObject,
+    PrimitiveGeom,
+    RemovedObject,
+    SceneSpec,
+    SchemaError,
+    TableSpec,
+    atomic_write_bytes,
+)
 from ._urdf import JointInfo, KinematicTree, Primitive, parse_urdf
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "GraspSet",
+    "MeshRef",
+    "ObjectSpec",
+    "PlacedObject",
+    "PrimitiveGeom",
+    "RemovedObject",
+    "SceneSpec",
+    "SchemaError",
+    "TableSpec",
+    "atomic_write_bytes",
     "ActuatorSpec",
     "ContactCandidate",
     "Coupling",
@@ -44,11 +76,19 @@ __all__ = [
     "ReferenceModel",
     "ReferencePoint",
     "RegistryError",
+    "RunLog",
+    "RunLogError",
+    "RunRecord",
+    "SceneEntity",
+    "ScenePrimitive",
     "SimParams",
     "build_kinematics",
+    "decode_point_cloud",
+    "default_runs_dir",
     "hookimpl",
     "kinematics",
     "parse_urdf",
+    "read_run",
     "registry",
 ]
 

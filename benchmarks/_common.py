@@ -1,0 +1,40 @@
+"""Timing helpers for benchmarks: warm up, then the median of repeats."""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import time
+
+
+def median_time(fn, *, repeats: int = 7, min_time: float = 0.2) -> float:
+    """Median seconds per call of ``fn()`` (which must block until its result is ready)."""
+    fn()
+    n = 1
+    while True:
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        dt = time.perf_counter() - t0
+        if dt >= min_time / repeats or n >= 1 << 16:
+            break
+        n *= 4
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        samples.append((time.perf_counter() - t0) / n)
+    return statistics.median(samples)
+
+
+def machine() -> str:
+    try:
+        import jax
+
+        dev = jax.devices()[0]
+        kind = getattr(dev, "device_kind", dev.platform)
+    except Exception:
+        kind = "?"
+    return f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, jax device: {kind}"

@@ -1,0 +1,187 @@
+"""The ``kinflow`` command. Packages add sub-commands through the ``kinflow.commands`` entry points."""
+
+from __future__ import annotations
+
+import importlib.metadata as md
+import os
+import sys
+import warnings
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from ._errors import KinflowError
+from ._hookspecs import COMMAND_GROUP, PROJECT, CommandHooks
+
+app = typer.Typer(name="kinflow", help="Grasp synthesis for any gripper.", no_args_is_help=True, add_completion=False,
+                  pretty_exceptions_enable=False)
+grippers_app = typer.Typer(help="Inspect the registered grippers.", no_args_is_help=True)
+app.add_typer(grippers_app, name="grippers")
+console = Console()
+err_console = Console(stderr=True)
+
+RUNS_ENV = "KINFLOW_RUNS"
+
+
+def runs_dir() -> Path:
+    """Where run logs go: ``$KINFLOW_RUNS`` or ``./runs``."""
+    return Path(os.environ.get(RUNS_ENV, "runs"))
+
+
+def run_log(command: str, config: dict):
+    """Open the MCAP run log of a command (see :class:`kinflow.core.RunLog`)."""
+    from ._runlog import RunLog
+
+    return RunLog.create(runs_dir(), command=command, config=config)
+
+
+@app.callback()
+def _root(debug: bool = typer.Option(False, "--debug", help="Show full tracebacks on errors.")) -> None:
+    """kinflow: one model, any gripper."""
+
+
+# ---------------------------------------------------------------------------------- grippers
+@grippers_app.command("list")
+def grippers_list() -> None:
+    """List the registered grippers with their DoF and providing package."""
+    from . import registry
+
+    table = Table(title="kinflow grippers")
+    for col in ("name", "DoF", "contacts", "package", "version", "description"):
+        table.add_column(col)
+    for spec in registry.all():
+        prov = registry.provider(spec.name)
+        table.add_row(spec.name, str(spec.n_dofs), str(len(spec.contacts)), prov.distribution, prov.version, spec.description)
+    console.print(table)
+    for f in registry.failures():
+        err_console.print(f"[yellow]skipped plugin[/] {f.provider}: {f.reason}")
+
+
+@grippers_app.command("show")
+def grippers_show(name: str) -> None:
+    """Joints, limits, couplings, actuators and contact candidates of one gripper."""
+    from . import registry
+
+    spec = registry.get(name)
+    prov = registry.provider(name)
+    console.print(f"[bold]{spec.name}[/] {spec.version} — {spec.description}")
+    console.print(f"provider: {prov}   urdf: {spec.urdf_path}   base link: {spec.base_link}")
+    t = Table(title=f"DoF vector ({spec.n_dofs})")
+    for col in ("#", "joint", "type", "lower", "upper", "parent", "open", "closed"):
+        t.add_column(col)
+    for i, d in enumerate(spec.dofs):
+        t.add_row(str(i), d.name, d.type, f"{d.lower:.4g}", f"{d.upper:.4g}", d.parent,
+                  f"{spec.motion.open[d.name]:.4g}", f"{spec.motion.closed[d.name]:.4g}")
+    console.print(t)
+    if spec.couplings:
+        t = Table(title="couplings (joint = multiplier · leader + offset)")
+        for col in ("joint", "leader", "multiplier", "offset"):
+            t.add_column(col)
+        for c in spec.couplings:
+            t.add_row(c.joint, c.leader, f"{c.multiplier:g}", f"{c.offset:g}")
+        console.print(t)
+    t = Table(title="actuators")
+    for col in ("name", "joints", "kp", "kv", "force limit"):
+        t.add_column(col)
+    for a in spec.resolved_actuators():
+        t.add_row(a.name, " + ".join(f"{c:g}·{j}" for j, c in a.joints.items()), f"{a.kp:g}", f"{a.kv:g}", f"{a.force_limit:g}")
+    console.print(t)
+    if spec.contacts:
+        t = Table(title=f"contact candidates ({len(spec.contacts)})")
+        for col in ("link", "point", "normal"):
+            t.add_column(col)
+        for c in spec.contacts:
+            t.add_row(c.link, str(tuple(round(x, 4) for x in c.point)), str(tuple(round(x, 3) for x in c.normal)))
+        console.print(t)
+    console.print(f"closing motion: {spec.motion.close_steps} steps; collision primitives: {len(spec.primitives)}")
+
+
+@grippers_app.command("render")
+def grippers_render(
+    name: str,
+    config: str = typer.Option("open", help="open, closed, random or zero"),
+    seed: int = typer.Option(0, help="seed for --config random"),
+    out: Path = typer.Option(None, "-o", "--out", help="PNG path (default NAME-CONFIG.png)"),
+) -> None:
+    """A picture of a gripper with its contact candidates and DoF frames."""
+    from . import registry
+    from ._render import config_for, render_gripper
+
+    spec = registry.get(name)
+    q = config_for(spec, config, seed)
+    out = out or Path(f"{name}-{config}.png")
+    with run_log("grippers-render", {"gripper": name, "config": config, "seed": seed, "out": str(out)}) as log:
+        render_gripper(spec, q, out, title=f"{spec.name} — {config} ({spec.n_dofs} DoF)")
+        log.event("artifact", f"wrote {out}", path=str(out))
+    console.print(f"wrote {out}  (run log: {log.path})")
+
+
+# ---------------------------------------------------------------------------------- demo
+@app.command("demo")
+def demo(out: Path = typer.Option(Path("kinflow-demo"), "-o", "--out", help="report folder")) -> None:
+    """The quick tour: list the grippers and render each one, open and closed."""
+    from rich.progress import Progress
+
+    from . import registry
+    from ._render import render_gripper
+
+    grippers_list()
+    specs = registry.all()
+    with run_log("demo", {"out": str(out), "grippers": [s.name for s in specs]}) as log, Progress(console=console) as bar:
+        task = bar.add_task("rendering grippers", total=len(specs))
+        for spec in specs:
+            for config, q in (("open", spec.q_open), ("closed", spec.q_closed)):
+                path = render_gripper(spec, q, out / f"{spec.name}-{config}.png", title=f"{spec.name} — {config}")
+                log.event("artifact", f"wrote {path}", path=str(path))
+            bar.advance(task)
+    console.print(f"[green]demo done[/]: {len(specs)} grippers rendered into {out}/  (run log: {log.path})")
+
+
+# ---------------------------------------------------------------------------------- plugins
+def load_command_plugins(target: typer.Typer = app) -> list[str]:
+    """Let every installed ``kinflow.commands`` plugin add its sub-commands; report broken ones."""
+    import pluggy
+
+    pm = pluggy.PluginManager(PROJECT)
+    pm.add_hookspecs(CommandHooks)
+    loaded = []
+    for ep in sorted(md.entry_points(group=COMMAND_GROUP), key=lambda e: e.name):
+        try:
+            plugin = ep.load()
+            pm.register(plugin, name=ep.name)
+            for impl in pm.hook.kinflow_commands.get_hookimpls():
+                if impl.plugin is plugin:
+                    impl.function(app=target)
+            loaded.append(ep.name)
+        except Exception as exc:
+            err_console.print(f"[yellow]warning[/]: skipped command plugin '{ep.name}' ({ep.value}): {type(exc).__name__}: {exc}")
+    return loaded
+
+
+def main(argv: Optional[list[str]] = None) -> None:
+    args = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in args
+    warnings.filterwarnings("ignore", category=DeprecationWarning)
+    from ._jax_cache import enable_compilation_cache
+
+    enable_compilation_cache()
+    load_command_plugins()
+    try:
+        app(args=args, prog_name="kinflow")
+    except KinflowError as e:
+        if debug:
+            raise
+        err_console.print(f"[red]error[/]: {e}")
+        raise SystemExit(2) from None
+    except (OSError, ValueError) as e:
+        if debug:
+            raise
+        err_console.print(f"[red]error[/]: {type(e).__name__}: {e}")
+        raise SystemExit(2) from None
+
+
+if __name__ == "__main__":
+    main()
