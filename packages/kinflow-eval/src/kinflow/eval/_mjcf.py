@@ -145,10 +145,11 @@ def gripper_elements(spec: GripperSpec) -> dict[str, list[ET.Element]]:
     return {"worldbody": [mocap, root], "actuator": actuators, "tendon": tendons, "equality": equality, "contact": []}
 
 
-def model_xml(spec: GripperSpec, *, options: SimOptions = SimOptions(), extra: dict[str, list[ET.Element]] | None = None,
-              assets: list[ET.Element] | None = None) -> str:
-    """A complete MJCF document: the gripper plus ``extra`` elements per section."""
-    root = ET.Element("mujoco", model=f"kinflow-{spec.name}")
+def model_xml(spec: GripperSpec | None, *, options: SimOptions = SimOptions(),
+              extra: dict[str, list[ET.Element]] | None = None, assets: list[ET.Element] | None = None,
+              name: str | None = None) -> str:
+    """A complete MJCF document: the gripper (if any) plus ``extra`` elements per section."""
+    root = ET.Element("mujoco", model=name or f"kinflow-{spec.name if spec else 'scene'}")
     ET.SubElement(root, "compiler", angle="radian", autolimits="true", inertiafromgeom="auto")
     ET.SubElement(root, "option", timestep=f"{options.timestep:g}", integrator=options.integrator,
                   cone=options.cone, impratio=f"{options.impratio:g}",
@@ -158,7 +159,7 @@ def model_xml(spec: GripperSpec, *, options: SimOptions = SimOptions(), extra: d
     if assets:
         a = ET.SubElement(root, "asset")
         a.extend(assets)
-    parts = gripper_elements(spec)
+    parts = gripper_elements(spec) if spec is not None else {}
     for key, els in (extra or {}).items():
         parts.setdefault(key, []).extend(els)
     for section in ("tendon", "worldbody", "contact", "equality", "actuator"):

@@ -1,0 +1,114 @@
+"""MuJoCo models of scenes: objects (convex pieces or primitives) on a table, optionally with a gripper."""
+
+from __future__ import annotations
+
+import dataclasses
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from kinflow.core import GripperSpec, ObjectSpec, Pose, SceneSpec, SchemaError, TableSpec
+
+from ._mjcf import WORLD_CONAFFINITY, WORLD_CONTYPE, GripperHandle, SimOptions, _fmt, model_xml
+
+OBJECT_PREFIX = "object/"
+TABLE_GEOM = "table"
+
+
+def object_elements(obj: ObjectSpec, pose: Pose | None = None, *, base_dir: str | Path | None = None,
+                    free: bool = True) -> tuple[list[ET.Element], ET.Element]:
+    """Mesh assets and the body of one object (``object/<id>``), free-floating unless ``free=False``."""
+    name = f"{OBJECT_PREFIX}{obj.id}"
+    body = ET.Element("body", name=name)
+    if pose is not None:
+        body.set("pos", _fmt(pose.pos))
+        body.set("quat", _fmt(pose.quat_wxyz))
+    if free:
+        ET.SubElement(body, "freejoint", name=name)
+    n_geoms = len(obj.collision) + len(obj.primitives)
+    common = {"friction": _fmt(obj.friction), "contype": str(WORLD_CONTYPE), "conaffinity": str(WORLD_CONAFFINITY),
+              "rgba": "0.85 0.55 0.3 1"}
+    if obj.mass is not None:
+        common["mass"] = f"{obj.mass / n_geoms:.10g}"
+    else:
+        common["density"] = f"{obj.density:g}"
+    assets = []
+    for k, ref in enumerate(obj.collision):
+        path = ref.resolve(base_dir)
+        if not path.is_file():
+            raise SchemaError(path, f"object[{obj.id}].collision[{k}]", "mesh file not found")
+        mesh = f"{name}/hull{k}"
+        assets.append(ET.Element("mesh", name=mesh, file=str(path.resolve()), scale=_fmt([obj.scale] * 3)))
+        ET.SubElement(body, "geom", name=f"{name}/{k}", type="mesh", mesh=mesh, **common)
+    for k, prim in enumerate(obj.primitives):
+        size = np.asarray(prim.size) * obj.scale
+        g = ET.SubElement(body, "geom", name=f"{name}/p{k}", type=prim.kind, size=_fmt(size), **common)
+        g.set("pos", _fmt(np.asarray(prim.pose.pos) * obj.scale))
+        g.set("quat", _fmt(prim.pose.quat_wxyz))
+    return assets, body
+
+
+def table_element(table: TableSpec) -> ET.Element:
+    hx, hy, hz = table.half_extents
+    return ET.Element("geom", name=TABLE_GEOM, type="box", size=_fmt([hx, hy, hz]),
+                      pos=_fmt([0, 0, table.height - hz]), friction=_fmt(table.friction),
+                      contype=str(WORLD_CONTYPE), conaffinity=str(WORLD_CONAFFINITY), rgba="0.6 0.6 0.6 1")
+
+
+@dataclasses.dataclass(frozen=True)
+class SceneHandle:
+    """Indices of a scene's parts inside a compiled model."""
+
+    object_ids: tuple[str, ...]
+    body_ids: np.ndarray  # (O,)
+    qpos_adr: np.ndarray  # (O,) start of each object's free joint (7 values)
+    dof_adr: np.ndarray  # (O,) start of each object's 6 velocity entries
+    geom_ids: tuple[np.ndarray, ...]  # per object
+    table_geom: int  # -1 without a table
+    gripper: GripperHandle | None
+
+    def object_index(self, object_id: str) -> int:
+        try:
+            return self.object_ids.index(object_id)
+        except ValueError:
+            raise KeyError(f"no object '{object_id}' in the model (objects: {list(self.object_ids)})") from None
+
+
+def scene_xml(scene: SceneSpec | None = None, spec: GripperSpec | None = None, *, objects: list[tuple[ObjectSpec, Pose]] | None = None,
+              options: SimOptions = SimOptions(), base_dir: str | Path | None = None, table: TableSpec | None = None) -> str:
+    """MJCF of a scene (its objects and table) or of loose ``objects``, with an optional gripper."""
+    placed = [(o.object, o.pose) for o in scene.objects] if scene is not None else list(objects or [])
+    table = scene.table if scene is not None and table is None else table
+    assets, bodies = [], []
+    for obj, pose in placed:
+        a, b = object_elements(obj, pose, base_dir=base_dir)
+        assets += a
+        bodies.append(b)
+    world = ([table_element(table)] if table is not None else []) + bodies
+    return model_xml(spec, options=options, extra={"worldbody": world}, assets=assets,
+                     name=f"kinflow-{scene.id if scene else 'objects'}")
+
+
+def scene_model(scene: SceneSpec | None = None, spec: GripperSpec | None = None, **kw) -> tuple[mujoco.MjModel, SceneHandle]:
+    """Compile :func:`scene_xml` and locate its parts."""
+    model = mujoco.MjModel.from_xml_string(scene_xml(scene, spec, **kw))
+    return model, find_scene(model, spec)
+
+
+def find_scene(model: mujoco.MjModel, spec: GripperSpec | None) -> SceneHandle:
+    ids, bodies, qadr, dadr, geoms = [], [], [], [], []
+    for b in range(model.nbody):
+        name = model.body(b).name
+        if not name.startswith(OBJECT_PREFIX):
+            continue
+        ids.append(name[len(OBJECT_PREFIX):])
+        bodies.append(b)
+        j = model.body_jntadr[b]
+        qadr.append(model.jnt_qposadr[j] if j >= 0 else -1)
+        dadr.append(model.jnt_dofadr[j] if j >= 0 else -1)
+        geoms.append(np.flatnonzero(model.geom_bodyid == b))
+    table = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, TABLE_GEOM)
+    return SceneHandle(tuple(ids), np.array(bodies, dtype=int), np.array(qadr, dtype=int), np.array(dadr, dtype=int),
+                       tuple(geoms), int(table), GripperHandle.find(model, spec) if spec is not None else None)
