@@ -3,6 +3,7 @@
 Importing this package loads no network code; ``kinflow.core.model`` does.
 """
 
+from ._collision import CollisionModel, collision_model
 from ._errors import GripperSpecError, KinflowError, PluginWarning, RegistryError
 from ._gripper_spec import (
     ActuatorSpec,
@@ -46,6 +47,8 @@ from ._urdf import JointInfo, KinematicTree, Primitive, parse_urdf
 __version__ = "0.1.0"
 
 __all__ = [
+    "CollisionModel",
+    "collision_model",
     "GraspSet",
     "MeshRef",
     "ObjectSpec",

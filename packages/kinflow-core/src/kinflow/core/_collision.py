@@ -1,0 +1,94 @@
+"""Differentiable signed distances between a gripper's collision primitives and points (JAX).
+
+Used for collision-aware guidance during sampling and for penetration terms in grasp samplers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from ._kinematics import GripperKinematics
+
+KIND_BOX, KIND_SPHERE, KIND_CAPSULE = 0, 1, 2
+_KINDS = {"box": KIND_BOX, "sphere": KIND_SPHERE, "capsule": KIND_CAPSULE}
+
+
+@jax.tree_util.register_static
+@dataclasses.dataclass(frozen=True, eq=False)
+class CollisionModel:
+    """A gripper's primitives as arrays: link index, pose in the link, kind and size per primitive."""
+
+    kin: GripperKinematics
+    link: np.ndarray  # (P,) link index
+    T_link_geom: np.ndarray  # (P, 4, 4)
+    kind: np.ndarray  # (P,) 0 box, 1 sphere, 2 capsule
+    size: np.ndarray  # (P, 3): box half extents / (r, 0, 0) / (r, half length, 0)
+
+    @property
+    def n(self) -> int:
+        return int(self.link.shape[0])
+
+    def geom_frames(self, q: Float[Array, "dof"]) -> tuple[Float[Array, "P 3 3"], Float[Array, "P 3"]]:
+        """Primitive frames in the gripper base frame at DoF vector ``q``."""
+        R_l, t_l = self.kin.link_transforms(q)
+        dt = R_l.dtype
+        R = R_l[self.link] @ self.T_link_geom[:, :3, :3].astype(dt)
+        t = jnp.einsum("pij,pj->pi", R_l[self.link], self.T_link_geom[:, :3, 3].astype(dt)) + t_l[self.link]
+        return R, t
+
+    def signed_distance(self, T_scene_base: Float[Array, "4 4"], q: Float[Array, "dof"],
+                        points: Float[Array, "N 3"]) -> Float[Array, "N P"]:
+        """Signed distance (m) of each scene point to each primitive (negative inside)."""
+        R, t = self.geom_frames(q)
+        Rs = T_scene_base[:3, :3] @ R  # (P, 3, 3)
+        ts = jnp.einsum("ij,pj->pi", T_scene_base[:3, :3], t) + T_scene_base[:3, 3]
+        local = jnp.einsum("pji,npj->npi", Rs, points[:, None, :] - ts[None])  # (N, P, 3)
+        size = jnp.asarray(self.size, local.dtype)
+        # box
+        d = jnp.abs(local) - size[None]
+        outside = jnp.linalg.norm(jnp.maximum(d, 0.0) + 1e-12, axis=-1)
+        box = outside + jnp.minimum(jnp.max(d, axis=-1), 0.0)
+        # sphere
+        sph = _safe_norm(local) - size[None, :, 0]
+        # capsule along z
+        zc = jnp.clip(local[..., 2], -size[None, :, 1], size[None, :, 1])
+        cap = _safe_norm(local - jnp.stack([jnp.zeros_like(zc), jnp.zeros_like(zc), zc], -1)) - size[None, :, 0]
+        kind = jnp.asarray(self.kind)[None]
+        return jnp.where(kind == KIND_BOX, box, jnp.where(kind == KIND_SPHERE, sph, cap))
+
+    def penetration_cost(self, T_scene_base, q, points, margin: float = 0.0, mask=None) -> Float[Array, ""]:
+        """Sum over points of the squared depth inside the deepest primitive (plus ``margin``)."""
+        if self.n == 0:
+            return jnp.zeros((), points.dtype)
+        sd = self.signed_distance(T_scene_base, q, points)
+        depth = jax.nn.relu(margin - jnp.min(sd, axis=-1))
+        if mask is not None:
+            depth = depth * mask
+        return jnp.sum(depth**2)
+
+
+def _safe_norm(x):
+    return jnp.sqrt(jnp.sum(x * x, axis=-1) + 1e-12)
+
+
+def collision_model(spec) -> CollisionModel:
+    """Arrays of a spec's collision primitives (cached per spec via :func:`kinflow.core.kinematics`)."""
+    from . import kinematics
+
+    kin = kinematics(spec)
+    prims = spec.primitives
+    size = np.zeros((len(prims), 3))
+    for i, p in enumerate(prims):
+        size[i, : len(p.size)] = p.size
+    return CollisionModel(
+        kin=kin,
+        link=np.array([kin.link_index(p.link) for p in prims], dtype=int),
+        T_link_geom=np.stack([p.T_link_geom for p in prims]) if prims else np.zeros((0, 4, 4)),
+        kind=np.array([_KINDS[p.kind] for p in prims], dtype=int),
+        size=size,
+    )

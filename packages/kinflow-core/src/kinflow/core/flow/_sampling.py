@@ -1,0 +1,110 @@
+"""Integrating the learned flow on SE(3) × [-1, 1]^D: Euler and Heun, guidance, collision guidance."""
+
+from __future__ import annotations
+
+from typing import Callable, Literal
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._lie import so3_exp
+from ._matching import GraspState
+
+# A displacement field: (state, t) → (ω (…, 3) scene frame, Δp (…, 3), Δu (…, D)), as the network predicts.
+Field = Callable[[GraspState, jnp.ndarray], tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]]
+
+
+def time_grid(steps: int = 20, t_max: float = 0.99) -> np.ndarray:
+    """``linspace(0, 1, steps + 1)`` with the last value replaced by ``t_max`` (reference schedule)."""
+    ts = np.linspace(0.0, 1.0, steps + 1)
+    ts[-1] = t_max
+    return ts
+
+
+def velocity(field: Field, x: GraspState, t, min_remaining: float = 1e-3):
+    w, v, u = field(x, t)
+    s = 1.0 / jnp.maximum(1.0 - t, min_remaining)
+    return w * s, v * s, u * s
+
+
+def step(x: GraspState, vel, dt) -> GraspState:
+    """Move along (ω, v, u̇) for ``dt``: rotations by the left exponential (ω is in the scene frame)."""
+    w, v, u = vel
+    R = so3_exp(w * dt) @ x.R
+    return GraspState(R, x.p + v * dt, jnp.clip(x.u + u * dt, -1.0, 1.0))
+
+
+def guided(cond: Field, uncond: Field | None, beta: float = 2.0, t_until: float = 0.8) -> Field:
+    """Classifier-free guidance on rotation and position: ``β u_c + (1 − β) u_0`` while ``t ≤ t_until``."""
+    if uncond is None or beta == 1.0:
+        return cond
+
+    def f(x, t):
+        wc, vc, uc = cond(x, t)
+        w0, v0, _ = uncond(x, t)
+        on = jnp.asarray(t <= t_until, wc.dtype)
+        g = on * beta + (1 - on)
+        return g * wc + (1 - g) * w0, g * vc + (1 - g) * v0, uc
+
+    return f
+
+
+def integrate(field: Field, x0: GraspState, *, steps: int = 20, method: Literal["euler", "heun"] = "euler",
+              t_max: float = 0.99, correction: Callable[[GraspState, jnp.ndarray], GraspState] | None = None,
+              return_path: bool = False):
+    """Integrate from the prior sample ``x0`` (t = 0) to t_max; optional ``correction(x, t)`` after each step.
+
+    Returns:
+        the final state (and, with ``return_path``, a (steps + 1, …) stacked path).
+    """
+    ts = jnp.asarray(time_grid(steps, t_max), x0.p.dtype)
+
+    def body(x, k):
+        t0, t1 = ts[k], ts[k + 1]
+        dt = t1 - t0
+        v0 = velocity(field, x, t0)
+        if method == "heun":
+            xe = step(x, v0, dt)
+            v1 = velocity(field, xe, t1)
+            v0 = jax.tree.map(lambda a, b: 0.5 * (a + b), v0, v1)
+        x = step(x, v0, dt)
+        if correction is not None:
+            x = correction(x, t1)
+        return x, x
+
+    xf, path = jax.lax.scan(body, x0, jnp.arange(steps))
+    if return_path:
+        full = jax.tree.map(lambda a, b: jnp.concatenate([a[None], b], 0), x0, path)
+        return xf, full
+    return xf
+
+
+def collision_correction(cost: Callable[[GraspState], jnp.ndarray], *, start: float = 0.7, lr: float = 0.002,
+                         lr_rot: float = 0.02, lr_joint: float = 0.02, iters: int = 3
+                         ) -> Callable[[GraspState, jnp.ndarray], GraspState]:
+    """Normalised gradient steps on a differentiable penetration ``cost(state)`` once t ≥ ``start``.
+
+    Each iteration moves a penetrating grasp by ``lr`` (m) against the position gradient, ``lr_rot``
+    (rad) against the rotation gradient (a scene-frame rotation vector) and ``lr_joint`` against the
+    normalised-joint gradient; grasps with zero cost are left alone. Works on one grasp; vmap outside.
+    """
+
+    def unit(g):
+        return g / jnp.sqrt(jnp.sum(g * g) + 1e-20)
+
+    def corr(x: GraspState, t):
+        def one(x, _):
+            def c(dw, dp, du):
+                return cost(GraspState(so3_exp(dw) @ x.R, x.p + dp, jnp.clip(x.u + du, -1, 1)))
+
+            z3 = jnp.zeros_like(x.p)
+            val, (gw, gp, gu) = jax.value_and_grad(c, argnums=(0, 1, 2))(z3, z3, jnp.zeros_like(x.u))
+            on = jnp.asarray((t >= start) & (val > 0), x.p.dtype)
+            dw, dp, du = -on * lr_rot * unit(gw), -on * lr * unit(gp), -on * lr_joint * unit(gu)
+            return GraspState(so3_exp(dw) @ x.R, x.p + dp, jnp.clip(x.u + du, -1, 1)), None
+
+        x, _ = jax.lax.scan(one, x, None, length=iters)
+        return x
+
+    return corr

@@ -1,0 +1,61 @@
+"""Signed distances of gripper primitives against points: checked against MuJoCo's own distances."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+
+from kinflow.core import collision_model, registry
+from kinflow.core._so3 import random_rotation_np
+
+
+@pytest.mark.parametrize("name", ["franka", "shadow", "allegro", "dexee", "viperx"])
+def test_signed_distance_matches_mujoco(name):
+    if name not in registry:
+        pytest.skip(f"{name} not registered")
+    from kinflow.eval import SimOptions, model_xml
+
+    spec = registry.get(name)
+    cm = collision_model(spec)
+    rng = np.random.default_rng(0)
+    q = rng.uniform(spec.lower, spec.upper)
+    T = np.eye(4)
+    T[:3, :3] = random_rotation_np(rng)
+    T[:3, 3] = rng.normal(size=3) * 0.02
+    # probe spheres of tiny radius at random points near the hand; MuJoCo gives their distance to each geom
+    import xml.etree.ElementTree as ET
+
+    pts = T[:3, 3] + rng.normal(size=(40, 3)) * 0.05
+    probes = [ET.Element("body", name=f"probe{i}", pos=" ".join(map(str, p))) for i, p in enumerate(pts)]
+    for i, b in enumerate(probes):
+        ET.SubElement(b, "geom", name=f"probe{i}", type="sphere", size="1e-4", contype="1", conaffinity="3")
+    model = mujoco.MjModel.from_xml_string(model_xml(spec, options=SimOptions(gravity=(0, 0, 0)), extra={"worldbody": probes}))
+    from kinflow.eval import GripperHandle
+
+    h = GripperHandle.find(model, spec)
+    data = mujoco.MjData(model)
+    h.set_pose(model, data, T, q)
+    mujoco.mj_forward(model, data)
+    with jax.enable_x64(True):
+        sd = np.asarray(cm.signed_distance(jnp.asarray(T), jnp.asarray(q), jnp.asarray(pts)))
+    fromto = np.zeros(6)
+    for i in range(len(pts)):
+        pg = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"probe{i}")
+        for k, g in enumerate(h.geom_ids):
+            d = mujoco.mj_geomDistance(model, data, pg, g, 1.0, fromto)
+            if d < 1.0:
+                assert sd[i, k] == pytest.approx(d + 1e-4, abs=2e-5), (i, k)
+
+
+def test_penetration_cost_gradient_pushes_out():
+    spec = registry.get("franka")
+    cm = collision_model(spec)
+    T = jnp.eye(4)
+    pts = jnp.array([[0.0, 0.0, 0.03], [0.0, 0.01, 0.02]])  # inside the palm box
+    cost, g = jax.value_and_grad(lambda p: cm.penetration_cost(T.at[:3, 3].set(p), jnp.array([0.04]), pts))(jnp.zeros(3))
+    assert cost > 0 and bool(jnp.all(jnp.isfinite(g)))
+    step = -1e-2 * g / jnp.linalg.norm(g)
+    assert cm.penetration_cost(T.at[:3, 3].set(step), jnp.array([0.04]), pts) < cost

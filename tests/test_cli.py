@@ -1,0 +1,64 @@
+"""The kinflow CLI: gripper commands, run logs, one-line errors."""
+
+from __future__ import annotations
+
+import pytest
+from kinflow_testing import gripper_names
+
+from kinflow.core import read_run
+from kinflow.core.cli import main
+
+
+def run(capsys, *args) -> tuple[int, str, str]:
+    try:
+        main(list(args))
+        code = 0
+    except SystemExit as e:
+        code = int(e.code or 0)
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.fixture(autouse=True)
+def _runs(tmp_path, monkeypatch):
+    monkeypatch.setenv("KINFLOW_RUNS", str(tmp_path / "runs"))
+    monkeypatch.setenv("COLUMNS", "200")
+
+
+def test_grippers_list_shows_every_registered_gripper(capsys):
+    code, out, _ = run(capsys, "grippers", "list")
+    assert code == 0
+    for name in gripper_names():
+        assert name in out
+    assert "kinflow-grippers" in out
+
+
+def test_grippers_show(capsys):
+    code, out, _ = run(capsys, "grippers", "show", "franka")
+    assert code == 0
+    assert "finger_joint1" in out and "finger_joint2" in out  # DoF and its mimic coupling
+    assert "contact candidates" in out
+
+
+def test_render_writes_png_and_run_log(capsys, tmp_path):
+    png = tmp_path / "f.png"
+    code, out, _ = run(capsys, "grippers", "render", "franka", "--config", "closed", "-o", str(png))
+    assert code == 0, out
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    logs = list((tmp_path / "runs").glob("grippers-render-*.mcap"))
+    assert len(logs) == 1
+    rec = read_run(logs[0])
+    assert rec.config["gripper"] == "franka" and rec.config["config"] == "closed"
+    assert any(e.get("kind") == "artifact" for e in rec.events)
+
+
+def test_unknown_gripper_is_one_clear_line(capsys):
+    code, out, err = run(capsys, "grippers", "render", "alegro")
+    assert code == 2
+    assert "unknown gripper 'alegro'; available:" in err
+    assert "Traceback" not in err and err.strip().count("\n") == 0
+
+
+def test_bad_config_value(capsys, tmp_path):
+    code, _, err = run(capsys, "grippers", "render", "franka", "--config", "halfway", "-o", str(tmp_path / "x.png"))
+    assert code == 2 and "unknown configuration 'halfway'" in err
