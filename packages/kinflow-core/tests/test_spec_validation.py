@@ -83,7 +83,7 @@ def test_inverted_limits_in_urdf(tmp_path):
 
 
 def test_limits_outside_urdf(tmp_path):
-    expect(tmp_path, "exceed the URDF", "dofs[0].lower", mod(dofs=[{"name": "j_left", "upper": 0.05}]))
+    expect(tmp_path, "exceed the URDF", "dofs[0].upper", mod(dofs=[{"name": "j_left", "upper": 0.05}]))
 
 
 def test_motion_outside_limits(tmp_path):
@@ -139,3 +139,24 @@ def test_normalize_roundtrip(tmp_path):
     q = np.array([0.01])
     assert spec.normalize(spec.lower)[0] == -1 and spec.normalize(spec.upper)[0] == 1
     np.testing.assert_allclose(spec.denormalize(spec.normalize(q)), q)
+
+
+def test_kinematics_cache_is_per_spec_object(tmp_path):
+    """Derived objects live on the spec, so a collected spec's id can never alias another's."""
+    import gc
+
+    from kinflow.core import kinematics, registry
+
+    names = [n for n in registry.names() if registry.get(n).n_dofs]
+    for _ in range(20):
+        a = GripperSpec.from_file(write(tmp_path))
+        assert kinematics(a).name == "twofinger"
+        del a
+        gc.collect()
+    assert kinematics(names[0]).name == names[0]
+
+
+def test_errors_have_no_pydantic_prefix(tmp_path):
+    s = mod(contacts=[{"link": "tip", "point": [0, 0, 0], "normal": [0, 0, 0]}])
+    msg = expect(tmp_path, "normal must be a non-zero vector", "contacts[0].normal", s)
+    assert "Value error" not in msg

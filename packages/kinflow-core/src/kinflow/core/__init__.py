@@ -95,13 +95,7 @@ __all__ = [
     "registry",
 ]
 
-_KIN_CACHE: dict[int, GripperKinematics] = {}
-
-
 def kinematics(spec_or_name: "GripperSpec | str") -> GripperKinematics:
-    """The (cached) forward kinematics of a gripper spec or registered gripper name."""
+    """The forward kinematics of a gripper spec or registered gripper name (built once per spec)."""
     spec = registry.get(spec_or_name) if isinstance(spec_or_name, str) else spec_or_name
-    key = id(spec)
-    if key not in _KIN_CACHE:
-        _KIN_CACHE[key] = build_kinematics(spec)
-    return _KIN_CACHE[key]
+    return spec.cached("kinematics", lambda: build_kinematics(spec))

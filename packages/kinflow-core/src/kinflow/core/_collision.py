@@ -77,7 +77,11 @@ def _safe_norm(x):
 
 
 def collision_model(spec) -> CollisionModel:
-    """Arrays of a spec's collision primitives (cached per spec via :func:`kinflow.core.kinematics`)."""
+    """Arrays of a spec's collision primitives (built once per spec)."""
+    return spec.cached("collision_model", lambda: _build(spec))
+
+
+def _build(spec) -> CollisionModel:
     from . import kinematics
 
     kin = kinematics(spec)

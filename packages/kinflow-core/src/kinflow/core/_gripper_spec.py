@@ -155,6 +155,7 @@ class GripperSpec(_Model):
 
     _source: str = PrivateAttr("<memory>")
     _tree: KinematicTree | None = PrivateAttr(None)
+    _cache: dict = PrivateAttr(default_factory=dict)
 
     # ------------------------------------------------------------------ loading
     @classmethod
@@ -179,7 +180,8 @@ class GripperSpec(_Model):
             err = exc.errors()[0]
             field = ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in err["loc"]).replace(".[", "[")
             more = f" (+{len(exc.errors()) - 1} more)" if len(exc.errors()) > 1 else ""
-            raise GripperSpecError(source, field or None, f"{err['msg']}{more}") from None
+            msg = err["msg"].removeprefix("Value error, ")
+            raise GripperSpecError(source, field or None, f"{msg}{more}") from None
         spec._source = str(source)
         return spec._resolved()
 
@@ -200,6 +202,12 @@ class GripperSpec(_Model):
         if self._tree is None:
             self._tree = parse_urdf(self.urdf_path)
         return self._tree
+
+    def cached(self, key: str, build):
+        """A value derived from this spec (kinematics, collision model), built on first use."""
+        if key not in self._cache:
+            self._cache[key] = build()
+        return self._cache[key]
 
     @property
     def dof_names(self) -> tuple[str, ...]:
@@ -296,9 +304,10 @@ class GripperSpec(_Model):
             lo = j.lower if d.lower is None else d.lower
             hi = j.upper if d.upper is None else d.upper
             if not lo < hi:
-                raise self._err(f"{f}.lower", f"inverted limits: lower {lo} >= upper {hi}")
+                raise self._err(f"{f}.{'lower' if d.lower is not None else 'upper'}", f"inverted limits: lower {lo} >= upper {hi}")
             if j.type != "continuous" and (lo < j.lower - 1e-9 or hi > j.upper + 1e-9):
-                raise self._err(f"{f}.lower", f"limits [{lo}, {hi}] exceed the URDF's [{j.lower}, {j.upper}]")
+                bad = "lower" if lo < j.lower - 1e-9 else "upper"
+                raise self._err(f"{f}.{bad}", f"limits [{lo}, {hi}] exceed the URDF's [{j.lower}, {j.upper}]")
             dofs.append(DofSpec(name=d.name, type=jtype, lower=lo, upper=hi, parent=j.parent))
         dof_set = {d.name for d in dofs}
         for name, j in in_tree.items():
@@ -341,4 +350,5 @@ class GripperSpec(_Model):
         spec = self.model_copy(update={"dofs": dofs})
         spec._source = self._source
         spec._tree = tree
+        spec._cache = {}
         return spec

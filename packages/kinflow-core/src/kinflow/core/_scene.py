@@ -38,7 +38,7 @@ def _validate(cls, data, source):
         err = exc.errors()[0]
         field = ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in err["loc"]).replace(".[", "[")
         more = f" (+{len(exc.errors()) - 1} more)" if len(exc.errors()) > 1 else ""
-        raise SchemaError(source, field or None, f"{err['msg']}{more}") from None
+        raise SchemaError(source, field or None, f"{err['msg'].removeprefix('Value error, ')}{more}") from None
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:

@@ -1,0 +1,103 @@
+"""The equivariant flow network: scene encoder → kinematics encoder → tensor field → flow head."""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from .._gripper_spec import GripperSpec
+from ._config import FlowNetConfig
+from ._flow_head import FlowHead
+from ._gripper_graph import GripperGraph
+from ._kinematics_encoder import KinematicsEncoder
+from ._scene_encoder import SceneEncoder, SceneFeatures
+from ._tensor_field import TensorField
+
+Velocity = tuple[Float[Array, "*b 3"], Float[Array, "*b 3"], Float[Array, "*b dof"]]
+
+
+class FlowNet(eqx.Module):
+    """Velocity field (ω, v, q̇) of grasps (T_scene_base, q) given a scene point cloud.
+
+    Frames and units:
+        - ``points`` and ``T_scene_base`` are in the scene frame, metres; ``T_scene_base`` is the
+          gripper base (the spec's ``base_link``) in the scene.
+        - ``q_norm`` are the DoFs normalised to [−1, 1] by the spec's limits; ``t`` ∈ [0, 1].
+        - ω and v are 3-vectors **expressed in the scene frame**: ω is the spatial angular velocity
+          (Ṙ_scene_base = [ω]× R_scene_base) and v the velocity of the base origin
+          (ṗ_scene_base = v). Their scale is whatever the flow-matching loss trains (the
+          network itself works in ``position_scale`` × metres). q̇ is per normalised DoF.
+        - Rotating the scene and the pose together by R rotates ω and v by R and leaves q̇
+          unchanged; translating both leaves all three unchanged.
+
+    Batching: every method handles one scene and one grasp; ``jax.vmap`` outside (or use
+    :meth:`velocities` for a dict gripper → grasps, one static-shape call per gripper, no padding).
+    """
+
+    cfg: FlowNetConfig = eqx.field(static=True)
+    scene_encoder: SceneEncoder
+    kinematics_encoder: KinematicsEncoder
+    field: TensorField
+    head: FlowHead
+
+    def __init__(self, config: FlowNetConfig, grippers: list[GripperSpec], *, key):
+        names = [g.name for g in grippers]
+        if len(set(names)) != len(names):
+            raise ValueError(f"FlowNet: gripper names must be unique, got {names}")
+        self.cfg = config
+        k1, k2, k3, k4 = jax.random.split(key, 4)
+        graphs = {g.name: GripperGraph.from_spec(g) for g in grippers}
+        self.scene_encoder = SceneEncoder(config, key=k1)
+        self.kinematics_encoder = KinematicsEncoder(config, graphs, key=k2)
+        self.field = TensorField(config, key=k3)
+        self.head = FlowHead(config, key=k4)
+
+    @property
+    def grippers(self) -> tuple[str, ...]:
+        return self.kinematics_encoder.names
+
+    def encode_scene(self, points: Float[Array, "n 3"]) -> SceneFeatures:
+        """Scene point cloud (N, 3), metres → features read by every grasp of this scene."""
+        return self.scene_encoder(jnp.asarray(points))
+
+    def encode_kinematics(self, gripper: str, q_norm: Float[Array, " dof"]):
+        """Query tokens (D+2, C, dim) and positions (D+2, 3) in the gripper frame (network units)."""
+        return self.kinematics_encoder(gripper, q_norm)
+
+    def velocity(
+        self,
+        scene: SceneFeatures,
+        gripper: str,
+        T_scene_base: Float[Array, "4 4"],
+        q_norm: Float[Array, " dof"],
+        t: Float[Array, ""],
+    ) -> Velocity:
+        """(ω (3,), v (3,), q̇ (D,)) of one grasp; ω, v in the scene frame (see the class docstring)."""
+        T = jnp.asarray(T_scene_base)
+        if T.shape != (4, 4):
+            raise ValueError(f"FlowNet: T_scene_base must be (4, 4) for one grasp (vmap for more), got {T.shape}")
+        q_norm = jnp.asarray(q_norm, T.dtype)
+        tokens, pos = self.kinematics_encoder(gripper, q_norm)
+        R = T[:3, :3]
+        x = self.field(scene, tokens, pos, R, T[:3, 3] * self.cfg.position_scale, t)
+        omega_b, v_b, qdot = self.head(self.kinematics_encoder.graph(gripper), x, pos, t)
+        return R @ omega_b, R @ v_b, qdot
+
+    def velocities(
+        self, scene: SceneFeatures, grasps: Mapping[str, tuple[Array, Array, Array]]
+    ) -> dict[str, Velocity]:
+        """Mixed-gripper batch: ``{gripper: (T_scene_base (B,4,4), q_norm (B,D), t (B,))}`` →
+        ``{gripper: (ω (B,3), v (B,3), q̇ (B,D))}``; one vmapped call per gripper, each at its own DoF."""
+        out = {}
+        for name, (T, q, t) in grasps.items():
+            f = jax.vmap(lambda T_, q_, t_, _n=name: self.velocity(scene, _n, T_, q_, t_))
+            out[name] = f(jnp.asarray(T), jnp.asarray(q), jnp.asarray(t))
+        return out
+
+    def __call__(self, points: Float[Array, "n 3"], grasps: Mapping[str, tuple[Array, Array, Array]]) -> dict[str, Velocity]:
+        """Encode one scene and evaluate a mixed-gripper batch of grasps on it."""
+        return self.velocities(self.encode_scene(points), grasps)
