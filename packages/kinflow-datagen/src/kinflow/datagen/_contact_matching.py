@@ -1,0 +1,183 @@
+"""Dexterous grasps by contact matching, in JAX through kinflow's kinematics.
+
+Per seed region: pick one target contact per fingertip near the seed (offset along the surface
+normal), then optimise the base pose and joints with AdamW so that each fingertip's best
+candidate reaches its target (best fingertip assignment over permutations) with its normal
+opposing the surface, within joint limits and without penetrating the object.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from pydantic import BaseModel, ConfigDict, Field
+
+from kinflow.core import GripperSpec, collision_model, kinematics
+from kinflow.core.flow import so3_exp
+
+from ._gripper_frame import approach_axis, fingertips
+
+
+class ContactMatchingConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    seeds: int = Field(64, gt=0, description="grasp regions per object (farthest-point seeds)")
+    region_radius: float = Field(0.10, gt=0, description="targets are drawn within this distance of a seed (m)")
+    target_offset: float = Field(0.02, ge=0, description="targets sit this far outside the surface (m)")
+    init_distance: float = Field(0.05, gt=0, description="fingertips start this far off the surface (m)")
+    steps: int = Field(150, gt=0)
+    lr: float = Field(0.005, gt=0)
+    w_normal: float = 1e-3
+    w_limits: float = 10.0
+    w_penetration: float = 100.0
+    penetration_points: int = Field(256, gt=0, description="object surface points for the penetration term")
+    max_error: float = Field(0.015, gt=0, description="keep grasps whose mean fingertip error is below this (m)")
+
+
+def _fps_np(points: np.ndarray, k: int, start: int = 0) -> np.ndarray:
+    n = len(points)
+    k = min(k, n)
+    idx = np.empty(k, dtype=int)
+    idx[0] = start
+    d = np.linalg.norm(points - points[start], axis=1)
+    for i in range(1, k):
+        idx[i] = int(np.argmax(d))
+        d = np.minimum(d, np.linalg.norm(points - points[idx[i]], axis=1))
+    return idx
+
+
+def _look_at(direction: np.ndarray, up_hint: np.ndarray) -> np.ndarray:
+    """Rotation taking base-frame ``up_hint`` onto ``direction`` (shortest arc)."""
+    a = up_hint / np.linalg.norm(up_hint)
+    b = direction / np.linalg.norm(direction)
+    v = np.cross(a, b)
+    c = float(a @ b)
+    if c < -1 + 1e-8:
+        perp = np.array([1.0, 0, 0]) if abs(a[0]) < 0.9 else np.array([0, 1.0, 0])
+        v = np.cross(a, perp)
+        v /= np.linalg.norm(v)
+        return 2 * np.outer(v, v) - np.eye(3)
+    K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + K + K @ K / (1 + c)
+
+
+def _initial_poses(spec, seeds_p, seeds_n, cfg, rng):
+    """Base poses with the approach axis along −normal and the fingertips ``init_distance`` off the seed."""
+    from ._gripper_frame import contact_centroids
+
+    a = approach_axis(spec)
+    centroid = contact_centroids(spec, spec.q_open).mean(0)
+    Rs, ts = [], []
+    for p, n in zip(seeds_p, seeds_n):
+        R = _look_at(-n, a)
+        th = rng.uniform(0, 2 * np.pi)
+        roll = so3_exp(jnp.asarray(-n * th))
+        R = np.asarray(roll) @ R
+        t = p + cfg.init_distance * n - R @ centroid
+        Rs.append(R)
+        ts.append(t)
+    return np.asarray(Rs), np.asarray(ts)
+
+
+def _targets(points, normals, seeds, k, cfg, rng):
+    """``k`` target contacts near each seed: surface points within the radius, offset outward."""
+    tp, tn = [], []
+    for s in seeds:
+        d = np.linalg.norm(points - points[s], axis=1)
+        near = np.flatnonzero(d < cfg.region_radius)
+        pick = rng.choice(near, size=k, replace=len(near) < k)
+        tp.append(points[pick] + cfg.target_offset * normals[pick])
+        tn.append(normals[pick])
+    return np.asarray(tp), np.asarray(tn)
+
+
+def sample_contact_matching(spec: GripperSpec, points: np.ndarray, normals: np.ndarray,
+                            cfg: ContactMatchingConfig = ContactMatchingConfig(), *, seed: int = 0):
+    """Dexterous grasps on an object given its surface samples (object frame).
+
+    Args:
+        points, normals: (M, 3) surface samples and outward normals.
+    Returns:
+        T_obj_base (N, 4, 4), DoF vectors (N, D), mean fingertip error (N,) — only the grasps whose
+        error is below ``cfg.max_error``; and the unfiltered errors (S,) for yield statistics.
+    """
+    ft = fingertips(spec)
+    if ft.k == 0:
+        raise ValueError(f"gripper '{spec.name}' has no contact candidates; contact matching needs them")
+    rng = np.random.default_rng(seed)
+    kin = kinematics(spec)
+    cm = collision_model(spec)
+    seeds = _fps_np(points, cfg.seeds, start=int(rng.integers(len(points))))
+    tp, tn = _targets(points, normals, seeds, ft.k, cfg, rng)
+    R0, t0 = _initial_poses(spec, points[seeds], normals[seeds], cfg, rng)
+    pen_idx = rng.choice(len(points), size=min(cfg.penetration_points, len(points)), replace=False)
+    pen_pts = jnp.asarray(points[pen_idx], jnp.float32)
+    perms = jnp.asarray(list(itertools.permutations(range(ft.k))) if ft.k <= 5 else [tuple(range(ft.k))])
+    lo, hi = jnp.asarray(spec.lower, jnp.float32), jnp.asarray(spec.upper, jnp.float32)
+    links = jnp.asarray(ft.link)
+    fp, fn = jnp.asarray(ft.points, jnp.float32), jnp.asarray(ft.normals, jnp.float32)
+
+    def pose(params, R0):
+        R = so3_exp(params["w"]) @ R0
+        return R, params["t"]
+
+    def loss(params, R0, tp, tn):
+        R, t = pose(params, R0)
+        q = params["q"]
+        Rl, tl = kin.link_transforms(q)
+        Rw = R @ Rl[links]  # (K, 3, 3)
+        tw = jnp.einsum("ij,kj->ki", R, tl[links]) + t
+        cp = jnp.einsum("kij,kcj->kci", Rw, fp) + tw[:, None]  # (K, C, 3)
+        cn = jnp.einsum("kij,kcj->kci", Rw, fn)
+        # cost of fingertip k on target j: its best candidate
+        d2 = jnp.sum((cp[:, :, None] - tp[None, None]) ** 2, -1)  # (K, C, K)
+        best = jnp.argmin(d2, axis=1)  # (K, K)
+        pos = jnp.min(d2, axis=1)  # (K, K)
+        ncos = jnp.einsum("kcj,mj->kcm", cn, -tn)  # (K, C, K)
+        ncos = jnp.take_along_axis(ncos, best[:, None, :], axis=1)[:, 0]
+        nrm = 0.5 * (1 - ncos)
+        ar = jnp.arange(ft.k)
+        per = jnp.mean(pos[ar[None], perms], axis=1) + cfg.w_normal * jnp.mean(nrm[ar[None], perms], axis=1)
+        match = jnp.min(per)
+        lim = jnp.sum(jax.nn.relu(q - hi) ** 2 + jax.nn.relu(lo - q) ** 2)
+        T = jnp.eye(4).at[:3, :3].set(R).at[:3, 3].set(t)
+        pen = cm.penetration_cost(T, jnp.clip(q, lo, hi), pen_pts) / pen_pts.shape[0]
+        err = jnp.sqrt(jnp.min(jnp.mean(pos[ar[None], perms], axis=1)))
+        return match + cfg.w_limits * lim + cfg.w_penetration * pen, err
+
+    opt = optax.adamw(cfg.lr, weight_decay=0.0)
+
+    def solve(R0, t0, tp, tn):
+        params = {"w": jnp.zeros(3), "t": t0, "q": jnp.asarray(spec.q_open, jnp.float32)}
+        state = opt.init(params)
+
+        def step(carry, _):
+            params, state = carry
+            (val, err), g = jax.value_and_grad(loss, has_aux=True)(params, R0, tp, tn)
+            upd, state = opt.update(g, state, params)
+            params = optax.apply_updates(params, upd)
+            params["q"] = jnp.clip(params["q"], lo, hi)
+            return (params, state), val
+
+        (params, _), _ = jax.lax.scan(step, (params, state), None, length=cfg.steps)
+        _, err = loss(params, R0, tp, tn)
+        R, t = pose(params, R0)
+        return R, t, params["q"], err
+
+    f = jax.jit(jax.vmap(solve))
+    R, t, q, err = f(jnp.asarray(R0, jnp.float32), jnp.asarray(t0, jnp.float32), jnp.asarray(tp, jnp.float32),
+                     jnp.asarray(tn, jnp.float32))
+    R, t, q, err = (np.asarray(x, dtype=float) for x in (R, t, q, err))
+    T = np.tile(np.eye(4), (len(R), 1, 1))
+    T[:, :3, :3], T[:, :3, 3] = R, t
+    keep = err < cfg.max_error
+    return T[keep], q[keep], err[keep], err
+
+
+__all__ = ["ContactMatchingConfig", "sample_contact_matching"]
+_ = math

@@ -1,0 +1,81 @@
+"""Grasp samplers: chosen by the gripper's structure, checked geometrically."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from kinflow.core import registry
+from kinflow.datagen._antipodal import AntipodalConfig, antipodal_pairs, sample_antipodal, surface_samples
+from kinflow.datagen._contact_matching import ContactMatchingConfig, sample_contact_matching
+from kinflow.datagen._gripper_frame import approach_axis, contact_centroids, is_parallel_jaw, jaw_table
+
+JAWS = [n for n in registry.names() if is_parallel_jaw(registry.get(n))]
+HANDS = [n for n in registry.names() if registry.get(n).n_dofs > 1]
+
+
+def test_structure_decides_the_sampler():
+    assert "franka" in JAWS and "viperx" in JAWS
+    assert not {"shadow", "dexee"} & set(JAWS)
+
+
+@pytest.mark.parametrize("name", JAWS)
+def test_jaw_table_is_monotone_and_orthogonal(name):
+    jaw = jaw_table(registry.get(name))
+    assert np.all(np.diff(jaw.width) > 0) or np.all(np.diff(jaw.width) < 0)
+    assert abs(float(jaw.approach @ jaw.axis[0])) < 1e-6
+
+
+def test_antipodal_pairs_on_a_box_are_opposite_faces():
+    box = trimesh.creation.box(extents=(0.04, 0.06, 0.10))
+    p0, p1, w = antipodal_pairs(box, AntipodalConfig(n_points=500, friction=0.3), np.random.default_rng(0))
+    assert len(w) > 100
+    d = p1 - p0
+    # every pair crosses the box along one of its axes, width = that extent
+    axis = np.argmax(np.abs(d), axis=1)
+    np.testing.assert_allclose(w, np.array([0.04, 0.06, 0.10])[axis], atol=1e-6)
+
+
+@pytest.mark.parametrize("name", JAWS)
+def test_antipodal_grasps_straddle_the_object(name):
+    spec = registry.get(name)
+    box = trimesh.creation.box(extents=(0.03, 0.05, 0.08))
+    cfg = AntipodalConfig(n_points=300, rolls=3)
+    T, q = sample_antipodal(spec, box, cfg, seed=1)
+    assert len(T) > 0 and q.shape == (len(T), 1)
+    assert np.all(q >= spec.lower - 1e-9) and np.all(q <= spec.upper + 1e-9)
+    np.testing.assert_allclose(np.einsum("nij,nkj->nik", T[:, :3, :3], T[:, :3, :3])[0], np.eye(3), atol=1e-9)
+    c = contact_centroids(spec, q)  # (N, 2, 3) base frame
+    cw = np.einsum("nij,nkj->nki", T[:, :3, :3], c) + T[:, None, :3, 3]
+    # the two pads lie on opposite sides of the box centre, outside the box
+    mid = cw.mean(1)
+    assert np.abs(mid).max() < 0.05
+    inside = np.all(np.abs(cw) < np.array([0.015, 0.025, 0.04]) - 1e-4, axis=-1)
+    assert not inside.any()
+
+
+@pytest.mark.parametrize("name", HANDS)
+def test_approach_axis_points_from_palm_to_fingers(name):
+    spec = registry.get(name)
+    a = approach_axis(spec)
+    c = contact_centroids(spec, spec.q_closed)
+    assert np.all(c @ a > 0), "every fingertip should lie in front of the palm when closed"
+
+
+@pytest.mark.slow
+def test_contact_matching_reaches_targets_on_a_sphere():
+    name = "dexee" if "dexee" in HANDS else HANDS[0]
+    spec = registry.get(name)
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.04)
+    p, n = surface_samples(sphere, 3000, np.random.default_rng(0))
+    cfg = ContactMatchingConfig(seeds=8, steps=150)
+    T, q, err, err_all = sample_contact_matching(spec, p, n, cfg, seed=0)
+    assert err_all.shape == (8,) and np.all(np.isfinite(err_all))
+    assert len(T) >= 2, f"only {len(T)} of 8 seeds converged: errors {np.round(err_all * 1000, 1)} mm"
+    assert np.all(q >= spec.lower - 1e-6) and np.all(q <= spec.upper + 1e-6)
+    # fingertips end up near the sphere's surface, not inside it
+    c = contact_centroids(spec, q)
+    cw = np.einsum("nij,nkj->nki", T[:, :3, :3], c) + T[:, None, :3, 3]
+    r = np.linalg.norm(cw, axis=-1)
+    assert np.all(r > 0.03) and np.median(r) < 0.08
