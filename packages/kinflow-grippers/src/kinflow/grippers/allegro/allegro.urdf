@@ -30,35 +30,47 @@
   </link>
   <link name="ff_proximal">
     <inertial>
-      <origin xyz="0 0 0.027"/>
+      <origin xyz="0 0 0.022179"/>
       <mass value="0.02728"/>
-      <inertia ixx="8.347e-06" iyy="7.501e-06" izz="2.592e-06" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="1.008e-05" iyy="9.283e-06" izz="2.435e-06" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <collision name="ff_proximal">
       <origin xyz="0 0 0.027" rpy="0 0 0"/>
       <geometry><box size="0.0196 0.0275 0.054"/></geometry>
     </collision>
+    <collision name="ff_proximal_hinge">
+      <origin xyz="0 0 0" rpy="-1.570796 0 0"/>
+      <geometry><cylinder radius="0.0098" length="0.0275"/></geometry>
+    </collision>
   </link>
   <link name="ff_medial">
     <inertial>
-      <origin xyz="0 0 0.0192"/>
+      <origin xyz="0 0 0.014705"/>
       <mass value="0.01846"/>
-      <inertia ixx="3.432e-06" iyy="2.86e-06" izz="1.755e-06" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="4.121e-06" iyy="3.592e-06" izz="1.615e-06" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <collision name="ff_medial">
       <origin xyz="0 0 0.0192" rpy="0 0 0"/>
       <geometry><box size="0.0196 0.0275 0.0384"/></geometry>
     </collision>
+    <collision name="ff_medial_hinge">
+      <origin xyz="0 0 0" rpy="-1.570796 0 0"/>
+      <geometry><cylinder radius="0.0098" length="0.0275"/></geometry>
+    </collision>
   </link>
   <link name="ff_distal">
     <inertial>
-      <origin xyz="0 0 0.008"/>
+      <origin xyz="0 0 0.004615"/>
       <mass value="0.00751"/>
-      <inertia ixx="6.337e-07" iyy="4.008e-07" izz="7.139e-07" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="6.824e-07" iyy="4.822e-07" izz="6.113e-07" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <collision name="ff_distal">
       <origin xyz="0 0 0.008" rpy="0 0 0"/>
       <geometry><box size="0.0196 0.0275 0.016"/></geometry>
+    </collision>
+    <collision name="ff_distal_hinge">
+      <origin xyz="0 0 0" rpy="-1.570796 0 0"/>
+      <geometry><cylinder radius="0.0098" length="0.0275"/></geometry>
     </collision>
   </link>
   <link name="ff_tip">
@@ -86,35 +98,47 @@
   </link>
   <link name="mf_proximal">
     <inertial>
-      <origin xyz="0 0 0.027"/>
+      <origin xyz="0 0 0.022179"/>
       <mass value="0.02728"/>
-      <inertia ixx="8.347e-06" iyy="7.501e-06" izz="2.592e-06" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="1.008e-05" iyy="9.283e-06" izz="2.435e-06" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <collision name="mf_proximal">
       <origin xyz="0 0 0.027" rpy="0 0 0"/>
       <geometry><box size="0.0196 0.0275 0.054"/></geometry>
     </collision>
+    <collision name="mf_proximal_hinge">
+      <origin xyz="0 0 0" rpy="-1.570796 0 0"/>
+      <geometry><cylinder radius="0.0098" length="0.0275"/></geometry>
+    </collision>
   </link>
   <link name="mf_medial">
     <inertial>
-      <origin xyz="0 0 0.0192"/>
+      <origin xyz="0 0 0.014705"/>
       <mass value="0.01846"/>
-      <inertia ixx="3.432e-06" iyy="2.86e-06" izz="1.755e-06" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="4.121e-06" iyy="3.592e-06" izz="1.615e-06" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <collision name="mf_medial">
       <origin xyz="0 0 0.0192" rpy="0 0 0"/>
       <geometry><box size="0.0196 0.0275 0.0384"/></geometry>
     </collision>
+    <collision name="mf_medial_hinge">
+      <origin xyz="0 0 0" rpy="-1.570796 0 0"/>
+      <geometry><cylinder radius="0.0098" length="0.0275"/></geometry>
+    </collision>
   </link>
   <link name="mf_distal">
     <inertial>
-      <origin xyz="0 0 0.008"/>
+      <origin xyz="0 0 0.004615"/>
       <mass value="0.00751"/>
-      <inertia ixx="6.337e-07" iyy="4.008e-07" izz="7.139e-07" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="6.824e-07" iyy="4.822e-07" izz="6.113e-07" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <collision name="mf_distal">
       <origin xyz="0 0 0.008" rpy="0 0 0"/>
       <geometry><box size="0.0196 0.0275 0.016"/></geometry>
+    </collision>
+    <collision name="mf_distal_hinge">
+      <origin xyz="0 0 0" rpy="-1.570796 0 0"/>
+      <geometry><cylinder radius="0.0098" length="0.0275"/></geometry>
     </collision>
   </link>
   <link name="mf_tip">
@@ -142,35 +166,47 @@
   </link>
   <link name="rf_proximal">
     <inertial>
-      <origin xyz="0 0 0.027"/>
+      <origin xyz="0 0 0.022179"/>
       <mass value="0.02728"/>
-      <inertia ixx="8.347e-06" iyy="7.501e-06" izz="2.592e-06" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="1.008e-05" iyy="9.283e-06" izz="2.435e-06" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <collision name="rf_proximal">
       <origin xyz="0 0 0.027" rpy="0 0 0"/>
       <geometry><box size="0.0196 0.0275 0.054"/></geometry>
     </collision>
+    <collision name="rf_proximal_hinge">
+      <origin xyz="0 0 0" rpy="-1.570796 0 0"/>
+      <geometry><cylinder radius="0.0098" length="0.0275"/></geometry>
+    </collision>
   </link>
   <link name="rf_medial">
     <inertial>
-      <origin xyz="0 0 0.0192"/>
+      <origin xyz="0 0 0.014705"/>
       <mass value="0.01846"/>
-      <inertia ixx="3.432e-06" iyy="2.86e-06" izz="1.755e-06" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="4.121e-06" iyy="3.592e-06" izz="1.615e-06" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <collision name="rf_medial">
       <origin xyz="0 0 0.0192" rpy="0 0 0"/>
       <geometry><box size="0.0196 0.0275 0.0384"/></geometry>
     </collision>
+    <collision name="rf_medial_hinge">
+      <origin xyz="0 0 0" rpy="-1.570796 0 0"/>
+      <geometry><cylinder radius="0.0098" length="0.0275"/></geometry>
+    </collision>
   </link>
   <link name="rf_distal">
     <inertial>
-      <origin xyz="0 0 0.008"/>
+      <origin xyz="0 0 0.004615"/>
       <mass value="0.00751"/>
-      <inertia ixx="6.337e-07" iyy="4.008e-07" izz="7.139e-07" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="6.824e-07" iyy="4.822e-07" izz="6.113e-07" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <collision name="rf_distal">
       <origin xyz="0 0 0.008" rpy="0 0 0"/>
       <geometry><box size="0.0196 0.0275 0.016"/></geometry>
+    </collision>
+    <collision name="rf_distal_hinge">
+      <origin xyz="0 0 0" rpy="-1.570796 0 0"/>
+      <geometry><cylinder radius="0.0098" length="0.0275"/></geometry>
     </collision>
   </link>
   <link name="rf_tip">
@@ -209,24 +245,32 @@
   </link>
   <link name="th_medial">
     <inertial>
-      <origin xyz="0 0 0.0257"/>
+      <origin xyz="0 0 0.020923"/>
       <mass value="0.0225"/>
-      <inertia ixx="6.371e-06" iyy="5.673e-06" izz="2.138e-06" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="7.698e-06" iyy="7.043e-06" izz="2.003e-06" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <collision name="th_medial">
       <origin xyz="0 0 0.0257" rpy="0 0 0"/>
       <geometry><box size="0.0196 0.0275 0.0514"/></geometry>
     </collision>
+    <collision name="th_medial_hinge">
+      <origin xyz="0 0 0" rpy="-1.570796 0 0"/>
+      <geometry><cylinder radius="0.0098" length="0.0275"/></geometry>
+    </collision>
   </link>
   <link name="th_distal">
     <inertial>
-      <origin xyz="0 0 0.0157"/>
+      <origin xyz="0 0 0.011428"/>
       <mass value="0.01633"/>
-      <inertia ixx="2.372e-06" iyy="1.865e-06" izz="1.552e-06" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="2.803e-06" iyy="2.342e-06" izz="1.409e-06" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <collision name="th_distal">
       <origin xyz="0 0 0.0157" rpy="0 0 0"/>
       <geometry><box size="0.0196 0.0275 0.0314"/></geometry>
+    </collision>
+    <collision name="th_distal_hinge">
+      <origin xyz="0 0 0" rpy="-1.570796 0 0"/>
+      <geometry><cylinder radius="0.0098" length="0.0275"/></geometry>
     </collision>
   </link>
   <link name="th_tip">

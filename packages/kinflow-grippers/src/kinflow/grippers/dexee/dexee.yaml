@@ -39,10 +39,10 @@ contacts:  # 6 per fingertip, on the tactile dome (capsule r 13.5 mm) facing +y 
   - {link: f2_distal, point: [0, 0.01056, 0.03424], normal: [0, 0.81915, 0.57358]}
   - {link: f2_distal, point: [0, 0.00521, 0.03874], normal: [0, 0.42262, 0.90631]}
 motion:
-  # open: fingers leaning out (about 33 deg past vertical), slightly curled; aperture ~ 15 cm
+  # open: fingers leaning out (about 33 deg past vertical), slightly curled; pads 9-14 cm apart
   open:   {f0_j0: 0.0, f0_j1: -1.1, f0_j2: 0.3, f0_j3: 0.2, f1_j0: 0.0, f1_j1: -1.1, f1_j2: 0.3, f1_j3: 0.2, f2_j0: 0.0, f2_j1: -1.1, f2_j2: 0.3, f2_j3: 0.2}
   # closed: a cage over the palm; proximal near vertical, middle and distal curled in until the
-  # three tips meet on the hand axis (< 1 mm primitive overlap, none along the straight-line path)
+  # three tips meet near the hand axis (< 1 mm primitive overlap, none along the straight-line path)
   closed: {f0_j0: 0.0, f0_j1: -0.8, f0_j2: 1.2, f0_j3: 0.6, f1_j0: 0.0, f1_j1: -0.8, f1_j2: 1.2, f1_j3: 0.6, f2_j0: 0.0, f2_j1: -0.8, f2_j2: 1.2, f2_j3: 0.6}
   close_steps: 500
 sim:  # per-joint gains are in actuators; these are the shared contact / joint parameters
