@@ -173,7 +173,8 @@ class GraspSet:
         self.gripper, self.gripper_version, self.scene_id = gripper, gripper_version, scene_id
         self.poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
         n = self.poses.shape[0]
-        self.dofs = np.asarray(dofs, dtype=np.float64).reshape(n, -1)
+        d = np.asarray(dofs, dtype=np.float64)
+        self.dofs = d.reshape(n, -1) if d.size else d.reshape(n, d.shape[-1] if d.ndim == 2 else 0)
         self.object_ids = np.asarray([""] * n if object_ids is None else object_ids, dtype=str).reshape(n)
         self.labels = None if labels is None else np.asarray(labels, dtype=np.int8).reshape(n)
         self.scores = None if scores is None else np.asarray(scores, dtype=np.float32).reshape(n)

@@ -1,0 +1,176 @@
+"""``kinflow datagen`` (validated grasp data for any gripper) and ``kinflow data info|verify|render``."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from kinflow.core import atomic_write_bytes, hookimpl
+
+data_app = typer.Typer(help="Inspect and check kinflow datasets.", no_args_is_help=True)
+
+
+@hookimpl
+def kinflow_commands(app: typer.Typer) -> None:
+    app.command("datagen")(datagen)
+    app.add_typer(data_app, name="data")
+
+
+def _grippers(arg: str) -> list[str]:
+    from kinflow.core import registry
+
+    names = [n for n in registry.names() if registry.get(n).n_dofs] if arg == "all" else [s.strip() for s in arg.split(",")]
+    for n in names:
+        registry.get(n)  # a clear error for unknown names
+    return names
+
+
+def datagen(
+    gripper: str = typer.Option("all", "--gripper", help="a gripper name, a comma-separated list, or 'all'"),
+    scenes: int = typer.Option(20, "--scenes", help="number of cluttered scenes"),
+    objects: str = typer.Option("procedural", "--objects", help="'procedural' or a folder (YCB, GSO or meshes)"),
+    seed: int = typer.Option(0, "--seed"),
+    backend: str = typer.Option("cpu", "--backend", help="cpu (MuJoCo process pool) or mjx (GPU)"),
+    workers: Optional[int] = typer.Option(None, "--workers", help="simulation processes (default: all cores)"),
+    out: Path = typer.Option(..., "-o", "--out", help="dataset folder"),
+    candidates: int = typer.Option(512, help="sampled grasps per object and gripper"),
+    keep: int = typer.Option(1500, help="held grasps kept per scene and gripper"),
+    test_fraction: float = typer.Option(0.1, help="fraction of scenes held out for testing"),
+    quick: bool = typer.Option(False, "--quick", help="short simulations (smoke runs; not the reference protocol)"),
+    ray: Optional[str] = typer.Option(None, "--ray", help="Ray cluster address ('local' starts one) for the grasp units"),
+    points: int = typer.Option(15_000, help="points per scene cloud"),
+    resolution: int = typer.Option(480, help="depth image size (pixels)"),
+) -> None:
+    """Scenes → per-object grasps (impulse test) → per-scene grasps (collision check, lift test) → dataset."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from kinflow.core import SceneSpec, registry
+    from kinflow.core.cli import console, run_log
+
+    from ._commands import generate as generate_scenes
+    from ._dataset import Dataset, Layout, write_manifest
+    from ._errors import DatagenError
+    from ._grasp_data import GraspDataConfig, ray_map, run_units
+
+    if backend not in ("cpu", "mjx"):
+        raise DatagenError(f"--backend must be cpu or mjx, not '{backend}'")
+    names = _grippers(gripper)
+    eval_overrides = {}
+    if quick:
+        from kinflow.eval import EvalConfig
+
+        eval_overrides = EvalConfig.quick().model_dump(mode="json")
+    cfg = GraspDataConfig(seed=seed, candidates_per_object=candidates, keep_per_scene=keep, backend=backend,
+                          workers=workers, eval=eval_overrides)
+    lay = Layout(out)
+    settings = {"grippers": {n: registry.get(n).version for n in names}, "objects": objects, "seed": seed,
+                "config": cfg.model_dump(mode="json", exclude={"workers"}), "points": points, "resolution": resolution}
+    path = lay.root / "datagen.json"
+    if path.is_file():
+        old = json.loads(path.read_text())
+        if {k: old.get(k) for k in settings} != settings:
+            diff = sorted(k for k in settings if old.get(k) != settings[k])
+            raise DatagenError(f"{path}: this folder was generated with other settings ({', '.join(diff)}); use another folder")
+    lay.root.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(path, json.dumps(settings, indent=1, sort_keys=True).encode())
+
+    console.rule("stage 1: scenes and point clouds")
+    generate_scenes(n=scenes, objects=objects, seed=seed, out=lay.scenes_dir, start=0, min_objects=1, max_objects=7,
+                    cloud=True, views="ring", n_views=None, resolution=resolution, points=points, noise=0.0, hulls="auto")
+    scene_list = [SceneSpec.load(p) for p in sorted(lay.scenes_dir.glob("scene_*.json"))][:scenes]
+    n_objects = len({p.object.id for s in scene_list for p in s.objects})
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    mapper = ray_map(ray) if ray else None
+    with run_log("datagen", {**settings, "out": str(out), "scenes": scenes, "ray": ray}) as log, \
+            Progress(*columns, console=console) as bar:
+        t_obj = bar.add_task("stage 2: object grasps (sample + impulse test)", total=n_objects * len(names))
+        t_scene = bar.add_task("stage 3: scene grasps (collision + lift test)", total=len(scene_list) * len(names))
+        done = {"object": sum(lay.object_grasps(o, g).is_file() for g in names
+                              for o in {p.object.id for s in scene_list for p in s.objects}),
+                "scene": sum(lay.grasps(s.id, g).is_file() for g in names for s in scene_list)}
+        bar.update(t_obj, completed=done["object"])
+        bar.update(t_scene, completed=done["scene"])
+        t0 = {"object": time.perf_counter(), "scene": None}
+        count = {"object": 0, "scene": 0}
+
+        def on_unit(stage, name, g, y):
+            if stage == "scene" and t0["scene"] is None:
+                t0["scene"] = time.perf_counter()
+            count[stage] += 1
+            elapsed = time.perf_counter() - (t0[stage] or time.perf_counter())
+            log.log_metrics(count["object"] + count["scene"], stage=stage, gripper=g, unit=name,
+                            units_per_s=count[stage] / max(elapsed, 1e-9), **y)
+            bar.advance(t_obj if stage == "object" else t_scene)
+
+        run_units(out, scene_list, names, cfg, base_dir=lay.scenes_dir, on_unit=on_unit, map_fn=mapper)
+        manifest = write_manifest(out, config=settings, grippers=settings["grippers"], test_fraction=test_fraction)
+        info = Dataset(out).info()
+        log.event("dataset", f"wrote {lay.manifest}", info=info)
+    _print_info(info)
+    console.print(f"[green]dataset[/]: {len(manifest['scenes'])} scenes in {out}/  (run log: {log.path})")
+
+
+def _print_info(info: dict) -> None:
+    from rich.table import Table
+
+    from kinflow.core.cli import console
+
+    t = Table(title=f"{info['scenes']} scenes ({', '.join(f'{k} {v}' for k, v in sorted(info['splits'].items()))})")
+    stages = ("candidates", "impulse_stable", "transferred", "collision_free", "lift_tested", "held")
+    for col in ("gripper", "scenes", *stages):
+        t.add_column(col)
+    for g, y in info["grippers"].items():
+        t.add_row(g, str(y.get("scenes", 0)), *(str(int(y.get(s, 0))) for s in stages))
+    console.print(t)
+
+
+@data_app.command("info")
+def info(folder: Path = typer.Argument(..., help="dataset folder")) -> None:
+    """Scenes, splits and per-stage yields per gripper."""
+    from ._dataset import Dataset
+
+    _print_info(Dataset(folder).info())
+
+
+@data_app.command("verify")
+def verify(folder: Path = typer.Argument(..., help="dataset folder")) -> None:
+    """Check every file against the manifest's checksums and schemas; name each bad file."""
+    from kinflow.core.cli import console, err_console
+
+    from ._dataset import Dataset
+
+    ds = Dataset(folder)
+    problems = ds.verify()
+    n = len(ds.manifest["checksums"])
+    if problems:
+        for p in problems:
+            err_console.print(f"[red]bad[/]: {p}")
+        err_console.print(f"{len(problems)} of {n} files failed verification")
+        raise typer.Exit(1)
+    console.print(f"[green]ok[/]: {n} files match the manifest")
+
+
+@data_app.command("render")
+def render(
+    folder: Path = typer.Argument(..., help="dataset folder"),
+    scene: str = typer.Option(..., "--scene", help="scene id"),
+    gripper: str = typer.Option(..., "--gripper"),
+    n: int = typer.Option(12, "-n", help="grasps drawn"),
+    out: Path = typer.Option(Path("grasps.png"), "-o", "--out"),
+    seed: int = typer.Option(0),
+) -> None:
+    """A picture of a scene's point cloud with a sample of its held grasps drawn as the gripper."""
+    from kinflow.core.cli import console, run_log
+
+    from ._dataset import Dataset
+    from ._render_grasps import render_dataset_grasps
+
+    ds = Dataset(folder)
+    with run_log("data-render", {"folder": str(folder), "scene": scene, "gripper": gripper, "n": n}) as log:
+        path = render_dataset_grasps(ds, scene, gripper, out, n=n, seed=seed)
+        log.event("artifact", f"wrote {path}", path=str(path))
+    console.print(f"wrote {path}  (run log: {log.path})")

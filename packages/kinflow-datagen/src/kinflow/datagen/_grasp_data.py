@@ -1,0 +1,226 @@
+"""Validated grasps for any gripper: sample per object, impulse-test, place in scenes, filter, lift-test.
+
+Work units are (object, gripper) and (scene, gripper); each writes one file, atomically, and is
+seeded from (dataset seed, unit), so units run in any order, on any worker, and resume exactly.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Callable, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from kinflow.core import GraspSet, GripperSpec, ObjectSpec, SceneSpec, atomic_write_bytes, registry
+
+from ._antipodal import AntipodalConfig, sample_antipodal, surface_samples
+from ._contact_matching import ContactMatchingConfig, sample_contact_matching
+from ._dataset import Layout
+from ._geometry import visual_mesh
+from ._gripper_frame import is_parallel_jaw
+
+
+class GraspDataConfig(BaseModel):
+    """How grasp data is made; defaults follow the reference where it has one."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    seed: int = 0
+    candidates_per_object: int = Field(512, gt=0, description="sampled grasps per object before the impulse test")
+    max_lift_per_scene: int = Field(3000, gt=0, description="collision-free grasps lift-tested per scene")
+    keep_per_scene: int = Field(1500, gt=0, description="held grasps kept per scene and gripper")
+    surface_points: int = Field(30000, gt=0, description="surface samples per object for contact matching")
+    antipodal: AntipodalConfig = AntipodalConfig()
+    contact: ContactMatchingConfig = ContactMatchingConfig()
+    backend: Literal["cpu", "mjx"] = "cpu"
+    workers: int | None = Field(None, description="simulation processes (CPU backend); None = all cores")
+    eval: dict = Field(default_factory=dict, description="EvalConfig overrides (the judge's parameters)")
+
+
+def unit_seed(seed: int, *parts: str) -> int:
+    h = hashlib.sha256("/".join([str(seed), *parts]).encode()).hexdigest()
+    return int(h[:8], 16)
+
+
+def _eval_config(cfg: GraspDataConfig):
+    from kinflow.eval import EvalConfig
+
+    return EvalConfig(**cfg.eval)
+
+
+def sample_candidates(spec: GripperSpec, obj: ObjectSpec, cfg: GraspDataConfig, *, seed: int,
+                      base_dir: str | Path | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Object-frame candidate grasps from the sampler the gripper's structure calls for."""
+    mesh = visual_mesh(obj, base_dir)
+    rng = np.random.default_rng(seed)
+    if spec.n_dofs == 0:
+        return np.zeros((0, 4, 4)), np.zeros((0, 0))
+    if is_parallel_jaw(spec):
+        T, q = sample_antipodal(spec, mesh, cfg.antipodal, seed=seed)
+    else:
+        p, n = surface_samples(mesh, cfg.surface_points, rng)
+        seeds = max(1, min(cfg.contact.seeds, cfg.candidates_per_object))
+        T, q, _, _ = sample_contact_matching(spec, p, n, cfg.contact.model_copy(update={"seeds": seeds}), seed=seed)
+    if len(T) > cfg.candidates_per_object:
+        idx = np.sort(rng.choice(len(T), cfg.candidates_per_object, replace=False))
+        T, q = T[idx], q[idx]
+    return T, q
+
+
+def object_unit(spec: GripperSpec, obj: ObjectSpec, cfg: GraspDataConfig, *, base_dir=None,
+                progress: Callable[[int, int], None] | None = None) -> tuple[GraspSet, dict]:
+    """Sample on one object and keep the grasps that pass the zero-gravity impulse test."""
+    from kinflow.eval import impulse_test
+
+    seed = unit_seed(cfg.seed, "object", obj.id, spec.name)
+    T, q = sample_candidates(spec, obj, cfg, seed=seed, base_dir=base_dir)
+    cand = GraspSet(spec.name, T, q, [obj.id] * len(T), gripper_version=spec.version)
+    yields = {"candidates": len(cand)}
+    if len(cand) == 0:
+        return cand, {**yields, "impulse_stable": 0}
+    res = impulse_test(obj, spec, cand, _eval_config(cfg), backend=cfg.backend, workers=cfg.workers,
+                       base_dir=base_dir, progress=progress)
+    stable = cand.subset(np.flatnonzero(res.success))
+    return stable, {**yields, "impulse_stable": len(stable)}
+
+
+def to_scene(scene: SceneSpec, per_object: dict[str, GraspSet]) -> GraspSet:
+    """Object-frame grasps → scene frame by each object's pose."""
+    poses, dofs, ids, gripper, version = [], [], [], None, ""
+    for placed in scene.objects:
+        gs = per_object.get(placed.object.id)
+        if gs is None or len(gs) == 0:
+            continue
+        gripper, version = gs.gripper, gs.gripper_version
+        T = placed.pose.matrix()
+        poses.append(np.einsum("ij,njk->nik", T, gs.poses))
+        dofs.append(gs.dofs)
+        ids += [placed.object.id] * len(gs)
+    if not poses:
+        first = next(iter(per_object.values()), None)
+        d = first.dofs.shape[1] if first is not None else 0
+        return GraspSet(first.gripper if first else "", np.zeros((0, 4, 4)), np.zeros((0, d)), scene_id=scene.id)
+    return GraspSet(gripper, np.concatenate(poses), np.concatenate(dofs), ids, gripper_version=version, scene_id=scene.id)
+
+
+def scene_unit(spec: GripperSpec, scene: SceneSpec, per_object: dict[str, GraspSet], cfg: GraspDataConfig, *,
+               base_dir=None, progress: Callable[[int, int], None] | None = None) -> tuple[GraspSet, dict]:
+    """Place the objects' stable grasps into the scene, drop collisions, lift-test, keep the best."""
+    from kinflow.eval import collision_check, lift_test
+
+    ecfg = _eval_config(cfg)
+    rng = np.random.default_rng(unit_seed(cfg.seed, "scene", scene.id, spec.name))
+    placed = to_scene(scene, per_object)
+    if not placed.gripper:
+        placed = GraspSet(spec.name, np.zeros((0, 4, 4)), np.zeros((0, spec.n_dofs)), scene_id=scene.id)
+    yields = {"transferred": len(placed)}
+    if len(placed):
+        col = collision_check(scene, spec, placed, ecfg, backend=cfg.backend, workers=cfg.workers, base_dir=base_dir)
+        free = placed.subset(np.flatnonzero(col.success))
+    else:
+        free = placed
+    yields["collision_free"] = len(free)
+    if len(free) > cfg.max_lift_per_scene:
+        free = free.subset(np.sort(rng.choice(len(free), cfg.max_lift_per_scene, replace=False)))
+    yields["lift_tested"] = len(free)
+    if len(free):
+        res = lift_test(scene, spec, free, ecfg, backend=cfg.backend, workers=cfg.workers, base_dir=base_dir,
+                        progress=progress)
+        labels = res.success.astype(np.int8)
+    else:
+        labels = np.zeros(0, np.int8)
+    held = np.flatnonzero(labels == 1)
+    failed = np.flatnonzero(labels == 0)
+    if len(held) > cfg.keep_per_scene:
+        held = np.sort(rng.choice(held, cfg.keep_per_scene, replace=False))
+    keep = np.sort(np.concatenate([held, failed]))
+    out = free.subset(keep)
+    out = GraspSet(spec.name, out.poses, out.dofs, out.object_ids, labels[keep], gripper_version=spec.version,
+                   scene_id=scene.id)
+    yields["held"] = int(len(held))
+    return out, yields
+
+
+def _object_job(gripper: str, obj: ObjectSpec, cfg: GraspDataConfig, base_dir) -> tuple[GraspSet, dict]:
+    return object_unit(registry.get(gripper), obj, cfg, base_dir=base_dir)
+
+
+def _scene_job(gripper: str, scene: SceneSpec, root: str, cfg: GraspDataConfig, base_dir) -> tuple[GraspSet, dict]:
+    lay = Layout(root)
+    per_object = {}
+    for p in scene.objects:
+        f = lay.object_grasps(p.object.id, gripper)
+        if f.is_file():
+            per_object[p.object.id] = GraspSet.load(f)
+    return scene_unit(registry.get(gripper), scene, per_object, cfg, base_dir=base_dir)
+
+
+def local_map(fn, jobs):
+    """Run jobs one after another in this process, yielding results as they finish."""
+    for job in jobs:
+        yield fn(*job)
+
+
+def run_units(root: str | Path, scenes: list[SceneSpec], grippers: list[str], cfg: GraspDataConfig, *,
+              base_dir=None, on_unit: Callable[[str, str, str, dict], None] | None = None,
+              map_fn: Callable | None = None) -> None:
+    """Run every missing object unit, then every missing scene unit (skipping files already written).
+
+    ``map_fn(fn, jobs)`` runs independent jobs and yields their results in order (default:
+    :func:`local_map`; :func:`ray_map` sends them to a Ray cluster). Results are written here, by
+    this process only. ``on_unit(stage, name, gripper, yields)`` reports each finished unit.
+    """
+    lay = Layout(root)
+    mapper = map_fn or local_map
+    specs = {g: registry.get(g) for g in grippers}
+    objects: dict[str, ObjectSpec] = {}
+    for s in scenes:
+        for p in s.objects:
+            objects.setdefault(p.object.id, p.object)
+    jobs = [(g, objects[oid], cfg, base_dir) for g in grippers for oid in sorted(objects)
+            if specs[g].n_dofs and not lay.object_grasps(oid, g).is_file()]
+    for (g, obj, *_), (gs, y) in zip(jobs, mapper(_object_job, jobs)):
+        f = lay.object_grasps(obj.id, g)
+        atomic_write_bytes(f.with_suffix(".json"), json.dumps(y, sort_keys=True).encode())
+        GraspSet(g, gs.poses, gs.dofs, gs.object_ids, gripper_version=specs[g].version).save(f)
+        if on_unit:
+            on_unit("object", obj.id, g, y)
+    jobs = [(g, s, str(root), cfg, base_dir) for g in grippers for s in scenes
+            if specs[g].n_dofs and not lay.grasps(s.id, g).is_file()]
+    for (g, scene, *_), (gs, y) in zip(jobs, mapper(_scene_job, jobs)):
+        for key in ("candidates", "impulse_stable"):
+            y[key] = 0
+            for p in scene.objects:
+                f = lay.object_grasps(p.object.id, g).with_suffix(".json")
+                if f.is_file():
+                    y[key] += int(json.loads(f.read_text()).get(key, 0))
+        atomic_write_bytes(lay.yields(scene.id, g), json.dumps(y, sort_keys=True).encode())
+        gs.save(lay.grasps(scene.id, g))  # written last: its presence marks the unit done
+        if on_unit:
+            on_unit("scene", scene.id, g, y)
+
+
+def ray_map(address: str | None = None, *, num_cpus: int | None = None):
+    """A ``map_fn`` that runs jobs as Ray tasks (``address`` None or "local" starts a local cluster)."""
+    import ray
+
+    if not ray.is_initialized():
+        kw = {"include_dashboard": False, "log_to_driver": False, "configure_logging": False}
+        if address in (None, "", "local"):
+            ray.init(num_cpus=num_cpus, **kw)
+        else:
+            ray.init(address=address, **kw)
+
+    @ray.remote
+    def call(fn, *args):
+        return fn(*args)
+
+    def mapper(fn, jobs):
+        refs = [call.remote(fn, *job) for job in jobs]
+        for ref in refs:
+            yield ray.get(ref)
+
+    return mapper

@@ -1,0 +1,135 @@
+"""Grasp data end to end: the pipeline, the dataset format, verify/info, resume after SIGKILL, Ray."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kinflow.core import GraspSet
+from kinflow.datagen._dataset import Dataset, DatasetError
+
+ARGS = ["--gripper", "franka", "--scenes", "2", "--quick", "--candidates", "12", "--resolution", "96",
+        "--points", "2000", "--seed", "3"]
+
+
+def kinflow(*args, env_extra=None, timeout=900, check=True):
+    env = {**os.environ, "KINFLOW_RUNS": os.environ.get("KINFLOW_RUNS", "runs"), "COLUMNS": "160", **(env_extra or {})}
+    p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", *args], capture_output=True, text=True, env=env, timeout=timeout)
+    if check:
+        assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    return p
+
+
+def content(root: Path) -> dict[str, object]:
+    """Everything a dataset says, file by file (arrays compared exactly; run-time fields dropped)."""
+    out = {}
+    for p in sorted(root.rglob("*")):
+        rel = p.relative_to(root).as_posix()
+        if not p.is_file() or rel in ("manifest.json",) or rel.startswith("runs"):
+            continue
+        if p.suffix == ".npz":
+            with np.load(p, allow_pickle=False) as z:
+                out[rel] = {k: z[k].tolist() for k in z.files}
+        elif p.suffix == ".json":
+            out[rel] = json.loads(p.read_text())
+        else:
+            out[rel] = p.read_bytes()
+    m = json.loads((root / "manifest.json").read_text())
+    m.pop("written")
+    out["manifest.json"] = m
+    return out
+
+
+@pytest.fixture(scope="module")
+def reference_dataset(tmp_path_factory):
+    root = tmp_path_factory.mktemp("ds") / "data"
+    os.environ.setdefault("KINFLOW_RUNS", str(root.parent / "runs"))
+    kinflow("datagen", *ARGS, "-o", str(root))
+    return root
+
+
+def test_dataset_layout_info_and_reader(reference_dataset, capsys):
+    ds = Dataset(reference_dataset)
+    assert ds.grippers == ["franka"]
+    assert len(ds.scene_ids()) == 2
+    sid = ds.scene_ids()[0]
+    gs = ds.grasps(sid, "franka")
+    assert isinstance(gs, GraspSet) and gs.labels is not None and gs.dofs.shape[1] == 1
+    y = json.loads((reference_dataset / "grasps" / sid / "franka.json").read_text())
+    assert y["held"] == int((gs.labels == 1).sum())
+    assert y["candidates"] >= y["impulse_stable"] >= 0 and y["transferred"] >= y["collision_free"] >= y["lift_tested"] >= y["held"]
+    info = ds.info()
+    assert info["scenes"] == 2 and "franka" in info["grippers"]
+    assert ds.cloud(sid).points.shape == (2000, 3)
+    if ds.units(split=None):
+        batch = next(ds.batches(scenes_per_batch=1, grasps_per_scene=4, split=None))
+        g = batch["grippers"]["franka"]
+        assert batch["points"].shape == (1, 2000, 3) and g["poses"].shape == (1, 4, 4, 4) and g["dofs"].shape == (1, 4, 1)
+    p = kinflow("data", "info", str(reference_dataset))
+    assert "franka" in p.stdout
+
+
+def test_verify_names_corrupt_and_truncated_files(reference_dataset, tmp_path):
+    import shutil
+
+    root = tmp_path / "copy"
+    shutil.copytree(reference_dataset, root)
+    assert kinflow("data", "verify", str(root)).returncode == 0
+    sid = Dataset(root).scene_ids()[0]
+    victim = root / "grasps" / sid / "franka.npz"
+    data = victim.read_bytes()
+    victim.write_bytes(data[: len(data) // 2])  # truncated
+    cloud = root / "scenes" / f"{sid}.cloud.npz"
+    b = bytearray(cloud.read_bytes())
+    b[len(b) // 2] ^= 0xFF  # one flipped byte
+    cloud.write_bytes(bytes(b))
+    p = kinflow("data", "verify", str(root), check=False)
+    assert p.returncode == 1
+    assert str(victim) in p.stderr and str(cloud) in p.stderr
+    assert "Traceback" not in p.stderr
+    with pytest.raises(Exception) as ei:
+        GraspSet.load(victim)
+    assert str(victim) in str(ei.value)
+
+
+def test_not_a_dataset_is_one_clear_error(tmp_path):
+    with pytest.raises(DatasetError, match="no manifest"):
+        Dataset(tmp_path)
+    p = kinflow("data", "info", str(tmp_path), check=False)
+    assert p.returncode == 2 and "no manifest" in p.stderr
+
+
+@pytest.mark.slow
+def test_resume_after_sigkill_gives_the_same_dataset(reference_dataset, tmp_path):
+    root = tmp_path / "data"
+    rng = np.random.default_rng(0)
+    env = {**os.environ, "KINFLOW_RUNS": str(tmp_path / "runs"), "COLUMNS": "160"}
+    kills = 0
+    for delay in rng.uniform(4, 20, size=3):
+        proc = subprocess.Popen([sys.executable, "-m", "kinflow.core.cli", "datagen", *ARGS, "-o", str(root)],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+        time.sleep(delay)
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGKILL)
+            kills += 1
+        proc.wait()
+    kinflow("datagen", *ARGS, "-o", str(root))
+    assert kills >= 1
+    assert not list(root.rglob("*.partial")), "a finished run leaves no temporaries"
+    assert content(root) == content(reference_dataset)
+
+
+@pytest.mark.slow
+def test_ray_local_cluster_gives_the_same_dataset(reference_dataset, tmp_path):
+    pytest.importorskip("ray")
+    root = tmp_path / "data"
+    kinflow("datagen", *ARGS, "-o", str(root), "--ray", "local", env_extra={"RAY_DISABLE_IMPORT_WARNING": "1"})
+    assert content(root) == content(reference_dataset)
