@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from kinflow.core import GraspSet
-from kinflow.datagen._dataset import Dataset, DatasetError
+from kinflow.core._dataset import Dataset, DatasetError
 
 ARGS = ["--gripper", "franka", "--scenes", "2", "--quick", "--candidates", "12", "--resolution", "96",
         "--points", "2000", "--seed", "3"]
@@ -70,9 +70,12 @@ def test_dataset_layout_info_and_reader(reference_dataset, capsys):
     assert info["scenes"] == 2 and "franka" in info["grippers"]
     assert ds.cloud(sid).points.shape == (2000, 3)
     if ds.units(split=None):
-        batch = next(ds.batches(scenes_per_batch=1, grasps_per_scene=4, split=None))
+        batch = next(ds.batches(units_per_gripper=1, grasps_per_scene=4, split=None))
         g = batch["grippers"]["franka"]
         assert batch["points"].shape == (1, 2000, 3) and g["poses"].shape == (1, 4, 4, 4) and g["dofs"].shape == (1, 4, 1)
+        again = next(ds.batches(units_per_gripper=1, grasps_per_scene=4, split=None, start=3))
+        third = list(ds.batches(units_per_gripper=1, grasps_per_scene=4, split=None, stop=4))[3]
+        np.testing.assert_array_equal(again["grippers"]["franka"]["poses"], third["grippers"]["franka"]["poses"])
     p = kinflow("data", "info", str(reference_dataset))
     assert "franka" in p.stdout
 

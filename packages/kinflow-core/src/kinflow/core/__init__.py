@@ -4,6 +4,7 @@ Importing this package loads no network code; ``kinflow.core.model`` does.
 """
 
 from ._collision import CollisionModel, collision_model
+from ._dataset import CloudArrays, Dataset, DatasetError, Layout, load_cloud, split_of, write_manifest
 from ._errors import GripperSpecError, KinflowError, PluginWarning, RegistryError
 from ._gripper_spec import (
     ActuatorSpec,
@@ -47,6 +48,13 @@ from ._urdf import JointInfo, KinematicTree, Primitive, parse_urdf
 __version__ = "0.1.0"
 
 __all__ = [
+    "CloudArrays",
+    "Dataset",
+    "DatasetError",
+    "Layout",
+    "load_cloud",
+    "split_of",
+    "write_manifest",
     "CollisionModel",
     "collision_model",
     "GraspSet",

@@ -52,7 +52,7 @@ def datagen(
     from kinflow.core.cli import console, run_log
 
     from ._commands import generate as generate_scenes
-    from ._dataset import Dataset, Layout, write_manifest
+    from kinflow.core._dataset import Dataset, Layout, write_manifest
     from ._errors import DatagenError
     from ._grasp_data import GraspDataConfig, ray_map, run_units
 
@@ -131,7 +131,7 @@ def _print_info(info: dict) -> None:
 @data_app.command("info")
 def info(folder: Path = typer.Argument(..., help="dataset folder")) -> None:
     """Scenes, splits and per-stage yields per gripper."""
-    from ._dataset import Dataset
+    from kinflow.core._dataset import Dataset
 
     _print_info(Dataset(folder).info())
 
@@ -141,7 +141,7 @@ def verify(folder: Path = typer.Argument(..., help="dataset folder")) -> None:
     """Check every file against the manifest's checksums and schemas; name each bad file."""
     from kinflow.core.cli import console, err_console
 
-    from ._dataset import Dataset
+    from kinflow.core._dataset import Dataset
 
     ds = Dataset(folder)
     problems = ds.verify()
@@ -166,7 +166,7 @@ def render(
     """A picture of a scene's point cloud with a sample of its held grasps drawn as the gripper."""
     from kinflow.core.cli import console, run_log
 
-    from ._dataset import Dataset
+    from kinflow.core._dataset import Dataset
     from ._render_grasps import render_dataset_grasps
 
     ds = Dataset(folder)

@@ -18,7 +18,7 @@ from kinflow.core import GraspSet, GripperSpec, ObjectSpec, SceneSpec, atomic_wr
 
 from ._antipodal import AntipodalConfig, sample_antipodal, surface_samples
 from ._contact_matching import ContactMatchingConfig, sample_contact_matching
-from ._dataset import Layout
+from kinflow.core._dataset import Layout
 from ._geometry import visual_mesh
 from ._gripper_frame import is_parallel_jaw
 

@@ -17,7 +17,7 @@ def render_dataset_grasps(ds, scene_id: str, gripper: str, out: str | Path, *, n
     from kinflow.core import registry
     from kinflow.core._render import _axes_equal, draw_gripper
 
-    from ._dataset import DatasetError
+    from kinflow.core._dataset import DatasetError
 
     spec = registry.get(gripper)
     cloud = ds.cloud(scene_id)

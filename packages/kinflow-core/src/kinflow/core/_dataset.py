@@ -12,6 +12,7 @@ Every file has exactly one writer (its work unit) and appears only complete (tem
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import time
@@ -22,15 +23,14 @@ from typing import Iterator
 
 import numpy as np
 
-from kinflow.core import GraspSet, KinflowError, SceneSpec, atomic_write_bytes
-
-from ._errors import DatagenError
+from ._errors import KinflowError
+from ._scene import GraspSet, SceneSpec, atomic_write_bytes
 
 FORMAT = "kinflow-dataset"
 VERSION = 1
 
 
-class DatasetError(DatagenError):
+class DatasetError(KinflowError, ValueError):
     """A dataset folder or one of its files is missing, corrupt or inconsistent."""
 
 
@@ -79,6 +79,37 @@ class Layout:
 
     def rel(self, p: Path) -> str:
         return p.relative_to(self.root).as_posix()
+
+
+@dataclasses.dataclass(frozen=True)
+class CloudArrays:
+    """A scene point cloud as stored in a dataset (``kinflow.datagen.PointCloud`` writes it)."""
+
+    points: np.ndarray  # (P, 3) float32, scene frame
+    normals: np.ndarray  # (P, 3)
+    object_index: np.ndarray  # (P,) int16, -1 = table
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+
+def load_cloud(path: Path) -> CloudArrays:
+    """Read a point cloud NPZ (no pickles); a missing file or field is one error naming the file."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            d = {k: z[k] for k in ("points", "normals", "object_index") if k in z.files}
+    except FileNotFoundError:
+        raise DatasetError(f"{path}: point cloud file not found") from None
+    except Exception as exc:
+        raise DatasetError(f"{path}: not a readable point cloud ({type(exc).__name__}: {exc})") from None
+    for key in ("points", "normals", "object_index"):
+        if key not in d:
+            raise DatasetError(f"{path}: field '{key}' missing")
+    if d["points"].ndim != 2 or d["points"].shape[1] != 3 or d["normals"].shape != d["points"].shape:
+        raise DatasetError(f"{path}: field 'points' must be (P, 3) with matching normals, got {d['points'].shape}")
+    if not np.all(np.isfinite(d["points"])):
+        raise DatasetError(f"{path}: field 'points' holds NaN or infinite values")
+    return CloudArrays(d["points"].astype(np.float32), d["normals"].astype(np.float32), d["object_index"].astype(np.int16))
 
 
 def write_manifest(root: str | Path, *, config: dict, grippers: dict[str, str], test_fraction: float) -> dict:
@@ -136,14 +167,12 @@ class Dataset:
     def scene(self, sid: str) -> SceneSpec:
         return SceneSpec.load(self.root / self._entry(sid)["files"]["scene"])
 
-    def cloud(self, sid: str):
-        """The scene's :class:`~kinflow.datagen.PointCloud`."""
-        from ._pointcloud import PointCloud
-
+    def cloud(self, sid: str) -> "CloudArrays":
+        """The scene's point cloud arrays (``points``, ``normals``, ``object_index``)."""
         f = self._entry(sid)["files"].get("cloud")
         if f is None:
             raise DatasetError(f"{self.root}: scene '{sid}' has no point cloud")
-        return PointCloud.load(self.root / f)
+        return load_cloud(self.root / f)
 
     def grasps(self, sid: str, gripper: str) -> GraspSet | None:
         f = self._entry(sid)["files"].get(f"grasps/{gripper}")
@@ -165,49 +194,58 @@ class Dataset:
                     out.append((sid, g))
         return out
 
-    def batches(self, *, scenes_per_batch: int = 5, grasps_per_scene: int = 128, split: str = "train",
-                grippers: list[str] | None = None, seed: int = 0, epochs: int | None = None,
-                start: int = 0) -> Iterator[dict]:
-        """Training batches of (scene, gripper) units, grouped by gripper (no padding across DoFs).
+    def batches(self, *, units_per_gripper: int | dict[str, int] = 1, grasps_per_scene: int = 128,
+                split: str = "train", grippers: list[str] | None = None, seed: int = 0, start: int = 0,
+                stop: int | None = None) -> Iterator[dict]:
+        """Training batches with a fixed composition, so every batch has the same shapes.
 
-        Yields dicts: ``step``, ``points`` (S, P, 3) float32, and ``grippers``: {name: {``scene``
-        (n,) index into points, ``poses`` (n, G, 4, 4), ``dofs`` (n, G, D)}}. Only held grasps,
-        drawn with replacement when a unit has fewer than G. ``start`` skips that many batches of
-        the same deterministic order, so a resumed run sees exactly the batches it would have seen.
+        Each batch holds ``units_per_gripper[g]`` (scene, gripper) units of every gripper ``g``
+        (grippers of different DoF side by side, no padding), ``grasps_per_scene`` held grasps each
+        (drawn with replacement when a unit has fewer). Batch ``b`` depends only on (seed, b), so
+        ``start=k`` resumes exactly where batch ``k`` would have been.
+
+        Yields:
+            dicts with ``step``; ``points`` (S, P, 3) float32, S = Σ units; ``units`` [(scene, gripper)];
+            ``grippers``: {name: {``scene`` (n,) index into points, ``poses`` (n, G, 4, 4), ``dofs`` (n, G, D)}}.
         """
-        units = self.units(split, grippers)
-        if not units:
-            raise DatasetError(f"{self.root}: no {split} scene has successful grasps for {grippers or self.grippers}")
+        names = sorted(grippers or self.grippers)
+        per = {g: [u for u in self.units(split, [g])] for g in names}
+        empty = [g for g in names if not per[g]]
+        if empty:
+            raise DatasetError(f"{self.root}: no {split} scene has held grasps for {empty}")
+        k = {g: units_per_gripper if isinstance(units_per_gripper, int) else units_per_gripper.get(g, 0) for g in names}
         cache: dict[tuple[str, str], GraspSet] = {}
         clouds: dict[str, np.ndarray] = {}
-        step = 0
-        epoch = 0
-        while epochs is None or epoch < epochs:
-            order = np.random.default_rng([seed, epoch]).permutation(len(units))
-            for b in range(0, len(order) - scenes_per_batch + 1, scenes_per_batch):
-                if step < start:
-                    step += 1
-                    continue
-                rng = np.random.default_rng([seed, epoch, b])
-                chosen = [units[i] for i in order[b : b + scenes_per_batch]]
-                pts, groups = [], defaultdict(lambda: {"scene": [], "poses": [], "dofs": []})
-                for k, (sid, g) in enumerate(chosen):
+        b = start
+        while stop is None or b < stop:
+            pts, groups, chosen = [], {}, []
+            for gi, g in enumerate(names):
+                units = per[g]
+                idx = []
+                for j in range(k[g]):
+                    flat = b * k[g] + j
+                    epoch, pos = divmod(flat, len(units))
+                    perm = np.random.default_rng([seed, gi, epoch]).permutation(len(units))
+                    idx.append(units[perm[pos]])
+                rng = np.random.default_rng([seed, gi, b, 1])
+                grp = {"scene": [], "poses": [], "dofs": []}
+                for sid, _ in idx:
                     if sid not in clouds:
                         clouds[sid] = self.cloud(sid).points
-                    pts.append(clouds[sid])
                     if (sid, g) not in cache:
                         gs = self.grasps(sid, g)
                         cache[(sid, g)] = gs.subset(np.flatnonzero(gs.labels == 1)) if gs.labels is not None else gs
                     gs = cache[(sid, g)]
-                    idx = rng.choice(len(gs), size=grasps_per_scene, replace=len(gs) < grasps_per_scene)
-                    groups[g]["scene"].append(k)
-                    groups[g]["poses"].append(gs.poses[idx])
-                    groups[g]["dofs"].append(gs.dofs[idx])
-                yield {"step": step, "points": np.stack(pts).astype(np.float32),
-                       "units": chosen,
-                       "grippers": {g: {k: np.asarray(v) for k, v in d.items()} for g, d in sorted(groups.items())}}
-                step += 1
-            epoch += 1
+                    pick = rng.choice(len(gs), size=grasps_per_scene, replace=len(gs) < grasps_per_scene)
+                    grp["scene"].append(len(pts))
+                    pts.append(clouds[sid])
+                    grp["poses"].append(gs.poses[pick])
+                    grp["dofs"].append(gs.dofs[pick])
+                    chosen.append((sid, g))
+                if idx:
+                    groups[g] = {key: np.asarray(v) for key, v in grp.items()}
+            yield {"step": b, "points": np.stack(pts).astype(np.float32), "units": chosen, "grippers": groups}
+            b += 1
 
     def info(self) -> dict:
         """Counts per gripper: scenes, grasps tested, held; summed per-stage yields."""
@@ -236,9 +274,7 @@ class Dataset:
                 continue
             try:
                 if rel.endswith(".cloud.npz"):
-                    from ._pointcloud import PointCloud
-
-                    PointCloud.load(p)
+                    load_cloud(p)
                 elif rel.startswith("scenes/") and rel.endswith(".json"):
                     SceneSpec.load(p)
                 elif rel.startswith(("grasps/", "objects/")) and rel.endswith(".npz"):
