@@ -23,3 +23,62 @@ def gripper_names() -> list[str]:
     from kinflow.core import registry
 
     return registry.names()
+
+
+def toy_dataset(root: Path, *, n_grasps: int = 64, n_points: int = 1024, seed: int = 0, n_scenes: int = 1) -> Path:
+    """A one-object dataset: a box on the table with top-down Franka grasps across its short side.
+
+    Written with the real dataset machinery (scene JSON, cloud NPZ, labelled GraspSet, manifest).
+    """
+    import json
+
+    import numpy as np
+
+    from kinflow.core import GraspSet, Layout, ObjectSpec, PlacedObject, Pose, PrimitiveGeom, SceneSpec, TableSpec
+    from kinflow.core import atomic_write_bytes, write_manifest
+
+    rng = np.random.default_rng(seed)
+    half = np.array([0.02, 0.04, 0.03])
+    box = ObjectSpec(id="box", source="toy", primitives=[PrimitiveGeom(kind="box", size=tuple(half))], mass=0.1)
+    lay = Layout(root)
+    for k in range(n_scenes):
+        sid = f"scene_{k:06d}"
+        scene = SceneSpec(id=sid, table=TableSpec(), objects=[PlacedObject(object=box, pose=Pose(pos=(0.0, 0.0, half[2])))], seed=k)
+        scene.save(lay.scene(sid))
+        # surface points of the box (5 visible faces) and of the table around it
+        m = n_points // 2
+        face = rng.integers(0, 5, m)
+        u = rng.uniform(-1, 1, (m, 3)) * half
+        axis = np.array([0, 0, 1, 1, 2])[face]
+        sign = np.array([-1, 1, -1, 1, 1])[face]
+        u[np.arange(m), axis] = sign * half[axis]
+        box_pts = u + np.array([0, 0, half[2]])
+        normals = np.zeros((m, 3))
+        normals[np.arange(m), axis] = sign
+        tab = np.c_[rng.uniform(-0.15, 0.15, (n_points - m, 2)), np.zeros(n_points - m)]
+        tab = tab[~((np.abs(tab[:, 0]) < half[0]) & (np.abs(tab[:, 1]) < half[1]))]
+        tab = np.concatenate([tab, tab[: n_points - m - len(tab)]])[: n_points - m]
+        pts = np.concatenate([box_pts, tab]).astype(np.float32)
+        nrm = np.concatenate([normals, np.tile([0, 0, 1.0], (len(tab), 1))]).astype(np.float32)
+        idx = np.concatenate([np.zeros(m), -np.ones(len(tab))]).astype(np.int16)
+        import io
+
+        buf = io.BytesIO()
+        np.savez(buf, schema_version=np.array(1), points=pts, normals=nrm, object_index=idx,
+                 view=np.zeros(len(pts), np.int8), valid=np.ones(len(pts), bool), object_ids=np.array(["box"]),
+                 T_world_cameras=np.eye(4)[None], intrinsics=np.array([[64, 64, 50, 50, 32, 32.0]]), scene_id=np.array(sid))
+        atomic_write_bytes(lay.cloud(sid), buf.getvalue())
+        # top-down grasps: base y along world x (the box's short side), base z pointing down
+        poses = np.tile(np.eye(4), (n_grasps, 1, 1))
+        for i in range(n_grasps):
+            flip = rng.integers(2) * 2 - 1
+            poses[i, :3, :3] = np.stack([[0, flip, 0], [flip, 0, 0], [0, 0, -1.0]], axis=1)
+            poses[i, :3, 3] = [0.0, rng.uniform(-0.02, 0.02), 2 * half[2] + 0.078 + rng.uniform(-0.004, 0.004)]
+        dofs = rng.uniform(0.026, 0.036, (n_grasps, 1))
+        gs = GraspSet("franka", poses, dofs, ["box"] * n_grasps, np.ones(n_grasps, np.int8), gripper_version="1.0.0", scene_id=sid)
+        y = {"candidates": n_grasps, "impulse_stable": n_grasps, "transferred": n_grasps, "collision_free": n_grasps,
+             "lift_tested": n_grasps, "held": n_grasps}
+        atomic_write_bytes(lay.yields(sid, "franka"), json.dumps(y).encode())
+        gs.save(lay.grasps(sid, "franka"))
+    write_manifest(root, config={"toy": True}, grippers={"franka": "1.0.0"}, test_fraction=0.0)
+    return root

@@ -1,0 +1,86 @@
+"""Checkpoints: parameters, optimiser state and run state in one NPZ (no pickles), written atomically."""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import equinox as eqx
+import jax
+import numpy as np
+
+from .._errors import KinflowError
+from .._scene import atomic_write_bytes
+
+FORMAT = "kinflow-checkpoint"
+VERSION = 1
+
+
+class CheckpointError(KinflowError, ValueError):
+    """A checkpoint is missing, corrupt or does not fit the model it is loaded into."""
+
+
+def save_checkpoint(path: str | Path, params, opt_state, meta: dict) -> Path:
+    """Write arrays of ``params`` and ``opt_state`` (pytrees) and JSON ``meta`` to ``path``."""
+    p_leaves = jax.tree.leaves(params)
+    o_leaves = jax.tree.leaves(opt_state)
+    arrays = {f"p{i:05d}": np.asarray(x) for i, x in enumerate(p_leaves)}
+    arrays.update({f"o{i:05d}": np.asarray(x) for i, x in enumerate(o_leaves)})
+    header = {"format": FORMAT, "version": VERSION, "n_params": len(p_leaves), "n_opt": len(o_leaves), **meta}
+    arrays["meta"] = np.array(json.dumps(header, sort_keys=True))
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def read_meta(path: str | Path) -> dict:
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+    except FileNotFoundError:
+        raise CheckpointError(f"{path}: checkpoint not found") from None
+    except Exception as exc:
+        raise CheckpointError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})") from None
+    if meta.get("format") != FORMAT or meta.get("version") != VERSION:
+        raise CheckpointError(f"{path}: field 'format': expected {FORMAT} v{VERSION}, got {meta.get('format')} v{meta.get('version')}")
+    return meta
+
+
+def load_checkpoint(path: str | Path, params_like, opt_state_like=None):
+    """Arrays from ``path`` put into the structures of ``params_like`` (and ``opt_state_like``).
+
+    Returns:
+        (params, opt_state or None, meta)
+    """
+    path = Path(path)
+    meta = read_meta(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files if k != "meta"}
+    except Exception as exc:
+        raise CheckpointError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})") from None
+
+    def fill(like, prefix, n):
+        leaves, tree = jax.tree.flatten(like)
+        if len(leaves) != n:
+            raise CheckpointError(f"{path}: holds {n} {prefix} arrays, the model has {len(leaves)} (another config?)")
+        out = []
+        for i, ref in enumerate(leaves):
+            a = data.get(f"{prefix}{i:05d}")
+            if a is None:
+                raise CheckpointError(f"{path}: field '{prefix}{i:05d}' missing (truncated?)")
+            if tuple(a.shape) != tuple(np.shape(ref)):
+                raise CheckpointError(f"{path}: field '{prefix}{i:05d}' has shape {a.shape}, the model expects {np.shape(ref)}")
+            out.append(jax.numpy.asarray(a, dtype=getattr(ref, "dtype", a.dtype)))
+        return jax.tree.unflatten(tree, out)
+
+    params = fill(params_like, "p", meta["n_params"])
+    opt = fill(opt_state_like, "o", meta["n_opt"]) if opt_state_like is not None else None
+    return params, opt, meta
+
+
+def trainable(model):
+    """(arrays, static) split of an equinox model."""
+    return eqx.partition(model, eqx.is_inexact_array)

@@ -1,0 +1,134 @@
+"""``kinflow train`` and ``kinflow sample``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from .._hookspecs import hookimpl
+
+
+@hookimpl
+def kinflow_commands(app: typer.Typer) -> None:
+    app.command("train")(train_cmd)
+    app.command("sample")(sample_cmd)
+
+
+def train_cmd(
+    config: Path = typer.Option(..., "--config", help="training config (TOML or YAML; see docs/training.md)"),
+    resume: bool = typer.Option(False, "--resume", help="continue from the latest checkpoint in the config's out folder"),
+    steps: Optional[int] = typer.Option(None, "--steps", help="override the config's number of steps"),
+    dataset: Optional[str] = typer.Option(None, "--dataset", help="override the config's dataset folder"),
+    out: Optional[str] = typer.Option(None, "--out", help="override the config's output folder"),
+) -> None:
+    """Train the grasp flow on a kinflow dataset (checkpoints, MCAP log, progress bar)."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from ..cli import console, run_log
+    from ._config import TrainConfig
+    from ._trainer import train
+
+    cfg = TrainConfig.from_file(config, steps=steps, dataset=dataset, out=out)
+    cols = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("loss {task.fields[loss]}"),
+            TimeRemainingColumn())
+    with run_log("train", cfg.model_dump(mode="json")) as log, Progress(*cols, console=console) as bar:
+        task = bar.add_task("training", total=cfg.steps, loss="-")
+        result = train(cfg, resume=resume, log=log,
+                       progress=lambda s, m: bar.update(task, completed=s, loss=f"{m['loss']:.4g}"))
+    console.print(f"[green]trained[/] to step {result['step']}: loss {result['metrics'].get('loss', float('nan')):.4g}; "
+                  f"checkpoint {result['checkpoint']}  (run log: {log.path})")
+
+
+def load_points(path: Path, n_points: int, voxel: float = 0.001):
+    """Scene points from a scene JSON (+ its cloud), a cloud NPZ, a PLY or an NPY; voxelised + FPS to ``n_points``."""
+    import numpy as np
+
+    from .._dataset import DatasetError, load_cloud
+
+    path = Path(path)
+    if path.suffix == ".json":
+        cloud = path.with_suffix(".cloud.npz")
+        if not cloud.is_file():
+            raise DatasetError(f"{path}: no point cloud beside it ({cloud.name}); pass the cloud or a .ply/.npy")
+        pts = load_cloud(cloud).points
+    elif path.suffix == ".npz":
+        pts = load_cloud(path).points
+    elif path.suffix == ".npy":
+        try:
+            pts = np.load(path, allow_pickle=False)
+        except Exception as exc:
+            raise DatasetError(f"{path}: not a readable .npy ({exc})") from None
+    elif path.suffix == ".ply":
+        import trimesh
+
+        try:
+            pts = np.asarray(trimesh.load(path).vertices)
+        except Exception as exc:
+            raise DatasetError(f"{path}: not a readable PLY ({exc})") from None
+    else:
+        raise DatasetError(f"{path}: expected a scene .json, a cloud .npz, a .ply or a .npy")
+    pts = np.asarray(pts, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] < 3:
+        raise DatasetError(f"{path}: expected (N, 3) points, got shape {pts.shape}")
+    pts = pts[:, :3]
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if len(pts) == 0:
+        raise DatasetError(f"{path}: the point cloud is empty (or all NaN)")
+    keys = np.floor(pts / voxel).astype(np.int64)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    pts = pts[np.sort(first)]
+    if len(pts) < n_points:
+        pts = pts[np.resize(np.arange(len(pts)), n_points)]  # documented padding: points repeat
+    else:
+        import jax.numpy as jnp
+
+        from ..model import farthest_point_sampling
+
+        pts = pts[np.asarray(farthest_point_sampling(jnp.asarray(pts, jnp.float32), n_points))]
+    return pts.astype(np.float32)
+
+
+def sample_cmd(
+    checkpoint: Path = typer.Option(..., "--checkpoint", help="a checkpoint written by kinflow train"),
+    scene: Path = typer.Option(..., "--scene", help="scene JSON (with its .cloud.npz), cloud .npz, .ply or .npy"),
+    gripper: str = typer.Option(..., "--gripper"),
+    n: int = typer.Option(100, "-n", help="grasps to sample"),
+    out: Path = typer.Option(Path("grasps.npz"), "-o", "--out"),
+    steps: int = typer.Option(20, help="integration steps"),
+    method: str = typer.Option("euler", help="euler or heun"),
+    guidance: float = typer.Option(2.0, help="classifier-free guidance weight on pose (1 = off)"),
+    collision_guidance: bool = typer.Option(True, "--collision-guidance/--no-collision-guidance"),
+    seed: int = typer.Option(0),
+    path: bool = typer.Option(False, "--path", help="store each grasp's flow trajectory (for kinflow view)"),
+) -> None:
+    """Sample grasps for one gripper on a scene or a raw point cloud; write a GraspSet NPZ."""
+    import jax
+
+    from .._registry import registry
+    from ..cli import console, run_log
+    from ._sample import make_sampler, to_grasp_set
+    from ._trainer import load_model
+
+    registry.get(gripper)
+    net, cfg, meta = load_model(checkpoint)
+    if gripper not in net.grippers:
+        from .._errors import RegistryError
+
+        raise RegistryError(f"{checkpoint}: the model was trained for {list(net.grippers)}, not '{gripper}'")
+    if method not in ("euler", "heun"):
+        raise ValueError(f"--method must be euler or heun, not '{method}'")
+    pts = load_points(scene, cfg.model.n_points)
+    settings = {"checkpoint": str(checkpoint), "scene": str(scene), "gripper": gripper, "n": n, "steps": steps,
+                "method": method, "guidance": guidance, "collision_guidance": collision_guidance, "seed": seed}
+    with run_log("sample", settings) as log:
+        sampler = make_sampler(net, gripper, n=n, flow=cfg.flow, steps=steps, method=method, guidance=guidance,
+                               dummy=cfg.dummy, collision_guidance=collision_guidance, return_path=path)
+        res = sampler(jax.numpy.asarray(pts), jax.random.PRNGKey(seed))
+        state, traj = res if path else (res, None)
+        gs = to_grasp_set(gripper, state, traj, scene_id=scene.stem)
+        gs.save(out)
+        log.point_cloud("/scene/cloud", pts)
+        log.event("artifact", f"wrote {out}", path=str(out), n=len(gs))
+    console.print(f"wrote {len(gs)} {gripper} grasps to {out}  (run log: {log.path})")

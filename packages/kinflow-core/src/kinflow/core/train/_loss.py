@@ -1,0 +1,65 @@
+"""The flow-matching loss of one batch: scenes encoded once, each gripper group at its own DoF."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..flow import FlowConfig, GraspState, displacement, interpolate, loss_terms, sample_prior, sample_time
+from .._registry import registry
+
+
+def normalizer(name: str):
+    spec = registry.get(name)
+    lo, hi = np.asarray(spec.lower, np.float32), np.asarray(spec.upper, np.float32)
+    return lo, hi
+
+
+def group_loss(net, feats, centres, name, scene, poses, dofs, key, cfg: FlowConfig):
+    """Loss terms of one gripper group: ``scene`` (n,), ``poses`` (n, G, 4, 4), ``dofs`` (n, G, D)."""
+    n, G = poses.shape[:2]
+    lo, hi = normalizer(name)
+    u1 = 2.0 * (dofs - lo) / (hi - lo) - 1.0 if dofs.shape[-1] else dofs
+    x1 = GraspState(poses[..., :3, :3].reshape(n * G, 3, 3), poses[..., :3, 3].reshape(n * G, 3), u1.reshape(n * G, -1))
+    k0, kt = jax.random.split(key)
+    centre = jnp.repeat(centres[scene], G, axis=0)
+    x0 = sample_prior(k0, n * G, dofs.shape[-1], jnp.zeros(3, poses.dtype), cfg, poses.dtype)
+    x0 = GraspState(x0.R, x0.p + centre, x0.u)
+    t = sample_time(kt, (n * G,), cfg, poses.dtype)
+    xt = interpolate(x0, x1, t)
+    target = displacement(xt, x1)
+    T = jnp.zeros((n * G, 4, 4), poses.dtype).at[:, :3, :3].set(xt.R).at[:, :3, 3].set(xt.p).at[:, 3, 3].set(1.0)
+    scene_of = jnp.repeat(scene, G)
+
+    def one(s, T_, u_, t_):
+        f = jax.tree.map(lambda a: a[s], feats)
+        return net.velocity(f, name, T_, u_, t_)
+
+    pred = jax.vmap(one)(scene_of, T, xt.u, t)
+    return loss_terms(pred, target, t, cfg)
+
+
+def batch_loss(net, batch: dict, key, cfg: FlowConfig):
+    """Mean loss over every grasp of the batch (groups weighted by their grasp counts).
+
+    ``batch``: ``points`` (S, P, 3) and ``grippers`` {name: (scene (n,), poses, dofs)}.
+    """
+    import equinox as eqx
+
+    points = batch["points"]
+    feats = jax.vmap(net.encode_scene)(points)
+    centres = jnp.mean(points, axis=1)
+    total, count, terms = 0.0, 0, {}
+    names = sorted(batch["grippers"])
+    keys = jax.random.split(key, len(names))
+    for k, name in zip(keys, names):
+        scene, poses, dofs = batch["grippers"][name]
+        w = poses.shape[0] * poses.shape[1]
+        lt = group_loss(net, feats, centres, name, scene, poses, dofs, k, cfg)
+        total = total + lt["loss"] * w
+        count += w
+        for key_, v in lt.items():
+            terms[f"{name}/{key_}"] = v
+    del eqx
+    return total / count, terms

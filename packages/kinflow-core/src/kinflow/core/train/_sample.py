@@ -1,0 +1,76 @@
+"""Sampling grasps from a trained flow: prior → 20 Euler/Heun steps → GraspSet, with guidance."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .._collision import collision_model
+from .._registry import registry
+from .._scene import GraspSet
+from ..flow import FlowConfig, GraspState, collision_correction, guided, integrate, sample_prior
+
+
+def _field(net, feats, gripper: str, joints: bool):
+    """The network's displacement field for a batch of states; ``joints=False`` for the 0-DoF dummy."""
+
+    def f(x: GraspState, t):
+        n = x.p.shape[0]
+        T = jnp.zeros((n, 4, 4), x.p.dtype).at[:, :3, :3].set(x.R).at[:, :3, 3].set(x.p).at[:, 3, 3].set(1.0)
+        u = x.u if joints else jnp.zeros((n, 0), x.p.dtype)
+        w, v, qd = jax.vmap(lambda T_, u_: net.velocity(feats, gripper, T_, u_, t))(T, u)
+        return w, v, qd if joints else jnp.zeros_like(x.u)
+
+    return f
+
+
+def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), steps: int = 20, method: str = "euler",
+                 guidance: float = 2.0, guidance_until: float = 0.8, dummy: str | None = "dummy",
+                 collision_guidance: bool = True, collision_start: float = 0.7, collision_points: int = 2048,
+                 return_path: bool = False):
+    """A jitted ``sample(points (P, 3), key) -> (GraspState, path or None)`` for one gripper."""
+    spec = registry.get(gripper)
+    lo, hi = jnp.asarray(spec.lower, jnp.float32), jnp.asarray(spec.upper, jnp.float32)
+    use_dummy = dummy is not None and dummy in net.grippers and guidance != 1.0
+    cm = collision_model(spec)
+
+    def sample(points, key):
+        feats = net.encode_scene(points)
+        centre = jnp.mean(points, axis=0)
+        k0, kc = jax.random.split(key)
+        x0 = sample_prior(k0, n, spec.n_dofs, centre, flow)
+        field = _field(net, feats, gripper, True)
+        if use_dummy:
+            field = guided(field, _field(net, feats, dummy, False), guidance, guidance_until)
+        correction = None
+        if collision_guidance and cm.n:
+            sub = points[jax.random.choice(kc, points.shape[0], (min(collision_points, points.shape[0]),), replace=False)]
+
+            def cost(x: GraspState):
+                T = jnp.eye(4, dtype=x.p.dtype).at[:3, :3].set(x.R).at[:3, 3].set(x.p)
+                q = lo + (x.u + 1.0) * 0.5 * (hi - lo)
+                return cm.penetration_cost(T, q, sub)
+
+            one = collision_correction(cost, start=collision_start)
+            correction = jax.vmap(one, in_axes=(0, None))
+        return integrate(field, x0, steps=steps, method=method, t_max=flow.t_max, correction=correction,
+                         return_path=return_path)
+
+    return jax.jit(sample)
+
+
+def to_grasp_set(gripper: str, state: GraspState, path: GraspState | None = None, scene_id: str = "") -> GraspSet:
+    spec = registry.get(gripper)
+    R, p, u = (np.asarray(a, dtype=float) for a in (state.R, state.p, state.u))
+    T = np.tile(np.eye(4), (len(p), 1, 1))
+    T[:, :3, :3], T[:, :3, 3] = R, p
+    q = spec.denormalize(u) if spec.n_dofs else np.zeros((len(p), 0))
+    extra = {}
+    if path is not None:
+        Rp, pp, up = (np.asarray(a, dtype=float) for a in (path.R, path.p, path.u))  # (T+1, N, …)
+        Tp = np.tile(np.eye(4), Rp.shape[:2] + (1, 1))
+        Tp[..., :3, :3], Tp[..., :3, 3] = Rp, pp
+        extra["path_poses"] = np.swapaxes(Tp, 0, 1)
+        extra["path_dofs"] = np.swapaxes(spec.denormalize(up) if spec.n_dofs else up, 0, 1)
+    return GraspSet(gripper, T, q, gripper_version=spec.version, scene_id=scene_id, extra=extra)
