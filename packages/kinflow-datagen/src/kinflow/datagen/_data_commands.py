@@ -17,6 +17,7 @@ data_app = typer.Typer(help="Inspect and check kinflow datasets.", no_args_is_he
 @hookimpl
 def kinflow_commands(app: typer.Typer) -> None:
     app.command("datagen")(datagen)
+    app.command("demo")(demo)
     app.add_typer(data_app, name="data")
 
 
@@ -174,3 +175,33 @@ def render(
         path = render_dataset_grasps(ds, scene, gripper, out, n=n, seed=seed)
         log.event("artifact", f"wrote {path}", path=str(path))
     console.print(f"wrote {path}  (run log: {log.path})")
+
+
+def demo(
+    out: Path = typer.Option(Path("kinflow-demo"), "-o", "--out", help="working and report folder"),
+    scenes: int = typer.Option(4, "--scenes", help="training scenes"),
+    grippers: str = typer.Option("franka,dexee", "--grippers", help="comma-separated gripper names"),
+    minutes: float = typer.Option(3.0, "--minutes", help="training time budget"),
+    device: str = typer.Option("cpu", "--device", help="cpu or gpu (MJX judge, larger batches)"),
+    seed: int = typer.Option(0, "--seed"),
+    candidates: int = typer.Option(48, help="sampled grasps per object and gripper"),
+    points: int = typer.Option(2048, help="points per scene cloud"),
+    samples: int = typer.Option(32, help="grasps sampled per gripper on the held-out scene"),
+) -> None:
+    """The whole pipeline, small: scenes → grasp data → training → sampling → evaluation → report."""
+    from kinflow.core.cli import console
+
+    from ._demo import DemoConfig, run_demo
+
+    if device not in ("cpu", "gpu"):
+        raise ValueError(f"--device must be cpu or gpu, not '{device}'")
+    cfg = DemoConfig(scenes=scenes, grippers=tuple(s.strip() for s in grippers.split(",")), minutes=minutes,
+                     device=device, seed=seed, candidates=candidates, points=points, samples=samples)
+    rep = run_demo(out, cfg, console)
+    console.rule("kinflow demo: done")
+    for g, r in rep["results"].items():
+        for mode, e in r.items():
+            njd = "–" if e["njd"] is None else f"{e['njd']:.3f}"
+            console.print(f"{g:8s} {('collision-aware' if mode == 'guided' else 'plain'):16s} success "
+                          f"{100 * e['success_rate']:5.1f} %  collision {100 * e['collision_rate']:5.1f} %  NJD {njd}")
+    console.print(f"report: {out / 'report' / 'README.md'}  ({rep['timings']['total_s'] / 60:.1f} min)")

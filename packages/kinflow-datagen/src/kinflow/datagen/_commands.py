@@ -1,0 +1,171 @@
+"""``kinflow scenes``: generate cluttered tabletop scenes (resumable) and render them."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+import typer
+from kinflow.core import SceneSpec, atomic_write_bytes, hookimpl
+
+scenes_app = typer.Typer(help="Generate and look at cluttered tabletop scenes.", no_args_is_help=True)
+
+
+@hookimpl
+def kinflow_commands(app: typer.Typer) -> None:
+    app.add_typer(scenes_app, name="scenes")
+
+
+def scene_seed(seed: int, index: int) -> int:
+    """The seed of scene ``index`` of a run seeded ``seed`` (independent of how many scenes are made)."""
+    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
+
+
+def _library(objects: str, seed: int, hulls: str, progress):
+    from ._errors import DatagenError
+    from ._objects import detect_source, load_objects
+
+    if objects == "procedural":
+        return load_objects("procedural", seed=seed)
+    kind, kw = detect_source(objects), {}
+    if hulls not in ("auto", "coacd", "source"):
+        raise DatagenError(f"--hulls must be auto, coacd or source, not '{hulls}'")
+    if hulls != "auto" and kind == "ycb":
+        kw["hulls"] = "vhacd" if hulls == "source" else "coacd"
+    elif hulls != "auto" and kind == "gso":
+        kw["hulls"] = hulls
+    elif hulls == "source":
+        raise DatagenError(f"{objects}: a plain mesh folder ships no hulls; use --hulls coacd")
+    return load_objects(objects, progress=progress, **kw)
+
+
+def _flat(d, prefix: str = "") -> dict:
+    out = {}
+    for k, v in (d or {}).items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _check_manifest(out: Path, settings: dict) -> None:
+    """Refuse to resume into a folder made with other settings; record the settings."""
+    from ._errors import DatagenError
+
+    path = out / "generate.json"
+    if path.is_file():
+        old, new = _flat(json.loads(path.read_text())), _flat(settings)
+        diff = [k for k in sorted(set(old) | set(new)) if k not in ("n", "start") and old.get(k) != new.get(k)]
+        if diff:
+            shown = ", ".join(f"{k} {old.get(k)!r} -> {new.get(k)!r}" for k in diff[:4])
+            more = f" (+{len(diff) - 4} more)" if len(diff) > 4 else ""
+            raise DatagenError(f"{path}: this folder was generated with other settings ({shown}{more}); "
+                               "use another folder")
+    atomic_write_bytes(path, json.dumps(settings, indent=1).encode())
+
+
+@scenes_app.command("generate")
+def generate(
+    n: int = typer.Option(100, "--n", help="number of scenes"),
+    objects: str = typer.Option("procedural", "--objects", help="'procedural' or a folder (YCB, GSO or meshes)"),
+    seed: int = typer.Option(0, "--seed", help="run seed; scene i gets a seed derived from (seed, i)"),
+    out: Path = typer.Option(..., "-o", "--out", help="output folder"),
+    start: int = typer.Option(0, "--start", help="index of the first scene"),
+    min_objects: int = typer.Option(1, help="fewest objects dropped per scene"),
+    max_objects: int = typer.Option(7, help="most objects dropped per scene"),
+    cloud: bool = typer.Option(True, "--cloud/--no-cloud", help="also write each scene's point cloud"),
+    views: str = typer.Option("ring", help="ring (4 around the table), fibonacci (10 on a sphere) or single"),
+    n_views: Optional[int] = typer.Option(None, help="number of views (default 4 / 10 / 1)"),
+    resolution: int = typer.Option(480, help="depth image width = height (pixels)"),
+    points: int = typer.Option(15_000, help="points per cloud (farthest-point sampling)"),
+    noise: float = typer.Option(0.0, help="depth noise std at 1 m (m)"),
+    hulls: str = typer.Option("auto", help="auto, coacd or source (the hulls shipped with YCB / GSO)"),
+) -> None:
+    """Generate N settled scenes (SceneSpec JSON + point cloud NPZ); re-running skips finished ones."""
+    from kinflow.core.cli import console, run_log
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
+
+    from ._capture import CloudConfig, scene_point_cloud
+    from ._export import bundle_objects
+    from ._scenes import SceneConfig, generate_scene
+
+    scene_cfg = SceneConfig(n_objects=(min_objects, max_objects))
+    cloud_cfg = CloudConfig(views=views, n_views=n_views, width=resolution, height=resolution, n_points=points,
+                            depth_noise=noise)
+    settings = {"objects": objects, "seed": seed, "hulls": hulls, "scene": scene_cfg.model_dump(mode="json"),
+                "cloud": cloud_cfg.model_dump(mode="json") if cloud else None, "n": n, "start": start}
+    out.mkdir(parents=True, exist_ok=True)
+    _check_manifest(out, settings)
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
+    with run_log("scenes-generate", {**settings, "out": str(out)}) as log, Progress(*columns, console=console) as bar:
+        task = bar.add_task("loading objects", total=None)
+        library = _library(objects, seed, hulls, lambda name: bar.update(task, description=f"objects: {name}"))
+        library = bundle_objects(library, out)
+        log.event("objects", f"{len(library)} objects from {objects}", ids=[o.id for o in library])
+        bar.update(task, description="scenes", total=n, completed=0)
+        written = skipped = 0
+        for i in range(start, start + n):
+            name = f"scene_{i:06d}"
+            scene_path, cloud_path = out / f"{name}.json", out / f"{name}.cloud.npz"
+            if scene_path.is_file() and (not cloud or cloud_path.is_file()):
+                skipped += 1
+                bar.advance(task)
+                continue
+            t0 = time.perf_counter()
+            if scene_path.is_file():
+                scene = SceneSpec.load(scene_path)
+            else:
+                scene = generate_scene(library, scene_seed(seed, i), scene_cfg, scene_id=name, base_dir=out)
+                scene.save(scene_path)
+            t1 = time.perf_counter()
+            metrics = {"objects": len(scene.objects), "removed": len(scene.removed), "scene_s": t1 - t0}
+            if cloud:
+                pc = scene_point_cloud(scene, cloud_cfg, base_dir=out)
+                pc.save(cloud_path)
+                metrics["cloud_s"] = time.perf_counter() - t1
+                if written == 0:
+                    log.point_cloud(f"/scenes/{name}/cloud", pc.points)
+            log.log_metrics(i, **metrics)
+            log.event("scene", f"wrote {scene_path}", path=str(scene_path),
+                      removed=[r.model_dump() for r in scene.removed])
+            written += 1
+            bar.advance(task)
+    console.print(f"[green]scenes[/]: {written} written, {skipped} already there, in {out}/  (run log: {log.path})")
+
+
+@scenes_app.command("render")
+def render(
+    scene: Path = typer.Argument(..., help="a scene JSON written by 'kinflow scenes generate'"),
+    out: Path = typer.Option(None, "-o", "--out", help="PNG path (default: beside the scene)"),
+    cloud: Optional[Path] = typer.Option(None, help="point cloud NPZ (default: <scene>.cloud.npz, else ray-cast)"),
+    resolution: int = typer.Option(240, help="depth image size when the cloud is ray-cast here"),
+) -> None:
+    """A picture of a scene and of its point cloud (matplotlib, no GPU)."""
+    from kinflow.core.cli import console, run_log
+
+    from ._capture import CloudConfig, scene_point_cloud
+    from ._pointcloud import PointCloud
+    from ._render import render_scene
+
+    spec = SceneSpec.load(scene)
+    out = out or scene.with_suffix(".png")
+    cloud = cloud or scene.with_name(f"{scene.stem}.cloud.npz")
+    with run_log("scenes-render", {"scene": str(scene), "out": str(out), "cloud": str(cloud)}) as log:
+        if cloud.is_file():
+            pc = PointCloud.load(cloud)
+        else:
+            pc = scene_point_cloud(spec, CloudConfig(width=resolution, height=resolution, n_points=None),
+                                   base_dir=scene.parent)
+        render_scene(spec, pc, out, base_dir=scene.parent)
+        log.event("artifact", f"wrote {out}", path=str(out))
+    console.print(f"wrote {out}  (run log: {log.path})")
