@@ -34,6 +34,8 @@ class Pose(_Model):
         n = float(np.linalg.norm(q))
         if not np.isfinite(n) or n < 1e-9:
             raise ValueError("quaternion must be non-zero")
+        if abs(n - 1.0) < 1e-12:  # already unit: keep the exact values, so save → load is the identity
+            return tuple(float(x) for x in q)
         return tuple(float(x) / n for x in q)
 
     def matrix(self) -> np.ndarray:

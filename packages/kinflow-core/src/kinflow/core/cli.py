@@ -120,9 +120,9 @@ def grippers_render(
 
 
 # ---------------------------------------------------------------------------------- demo
-@app.command("demo")
-def demo(out: Path = typer.Option(Path("kinflow-demo"), "-o", "--out", help="report folder")) -> None:
-    """The quick tour: list the grippers and render each one, open and closed."""
+@grippers_app.command("tour")
+def grippers_tour(out: Path = typer.Option(Path("kinflow-grippers"), "-o", "--out", help="picture folder")) -> None:
+    """List the grippers and render each one, open and closed, into a folder."""
     from rich.progress import Progress
 
     from . import registry
@@ -130,14 +130,40 @@ def demo(out: Path = typer.Option(Path("kinflow-demo"), "-o", "--out", help="rep
 
     grippers_list()
     specs = registry.all()
-    with run_log("demo", {"out": str(out), "grippers": [s.name for s in specs]}) as log, Progress(console=console) as bar:
+    with run_log("grippers-tour", {"out": str(out), "grippers": [s.name for s in specs]}) as log, Progress(console=console) as bar:
         task = bar.add_task("rendering grippers", total=len(specs))
         for spec in specs:
             for config, q in (("open", spec.q_open), ("closed", spec.q_closed)):
                 path = render_gripper(spec, q, out / f"{spec.name}-{config}.png", title=f"{spec.name} — {config}")
                 log.event("artifact", f"wrote {path}", path=str(path))
             bar.advance(task)
-    console.print(f"[green]demo done[/]: {len(specs)} grippers rendered into {out}/  (run log: {log.path})")
+    console.print(f"[green]tour done[/]: {len(specs)} grippers rendered into {out}/  (run log: {log.path})")
+
+
+# ---------------------------------------------------------------------------------- view
+@app.command("view")
+def view(
+    path: Path = typer.Argument(..., help="grasp file (.npz), dataset folder, eval report folder, scene .json or cloud .npz"),
+    scene: Optional[str] = typer.Option(None, "--scene", help="scene JSON (grasp file, report) or scene id (dataset)"),
+    cloud: Optional[Path] = typer.Option(None, "--cloud", help="point cloud NPZ (with 'points')"),
+    grasps: Optional[Path] = typer.Option(None, "--grasps", help="the grasp file of an eval report (default: from its run log)"),
+    gripper: Optional[str] = typer.Option(None, "--gripper", help="which gripper's grasps of a dataset scene"),
+    max_grasps: int = typer.Option(100, "--max-grasps", help="grasps drawn (the first ones)"),
+    host: str = typer.Option("127.0.0.1", help="address to listen on (0.0.0.0 for other machines)"),
+    port: int = typer.Option(8080, help="port (the next free one if taken)"),
+    no_block: bool = typer.Option(False, "--no-block", help="build the scene, print its summary and exit (tests)"),
+) -> None:
+    """Open grasps, a dataset scene or an eval report in the browser (viser): cloud, grippers, outcomes, flow."""
+    from ._viewer import view as open_viewer
+
+    v = open_viewer(path, scene=scene, cloud=cloud, grasps=grasps, gripper=gripper, max_grasps=max_grasps, host=host, port=port)
+    console.print(f"[bold]{v.data.title}[/]: {len(v.nodes)} scene nodes, {v.n_grasps} of {v.n_total} grasps"
+                  + (f", {v.n_steps} flow steps" if v.n_steps else ""))
+    console.print(f"viewer at [link={v.url}]{v.url}[/]" + ("" if no_block else "  (Ctrl-C to stop)"))
+    if no_block:
+        v.stop()
+    else:
+        v.wait()
 
 
 # ---------------------------------------------------------------------------------- plugins

@@ -9,7 +9,6 @@ opposing the surface, within joint limits and without penetrating the object.
 from __future__ import annotations
 
 import itertools
-import math
 
 import jax
 import jax.numpy as jnp
@@ -96,6 +95,65 @@ def _targets(points, normals, seeds, k, cfg, rng):
     return np.asarray(tp), np.asarray(tn)
 
 
+def _solver(spec: GripperSpec, cfg: ContactMatchingConfig):
+    """The jitted, vmapped optimiser of one gripper and config (built once per spec)."""
+    key = ("contact_matching_solver", cfg.model_dump_json())
+    return spec.cached(key, lambda: _build_solver(spec, cfg))
+
+
+def _build_solver(spec: GripperSpec, cfg: ContactMatchingConfig):
+    ft = fingertips(spec)
+    kin = kinematics(spec)
+    cm = collision_model(spec)
+    perms = jnp.asarray(list(itertools.permutations(range(ft.k))) if ft.k <= 5 else [tuple(range(ft.k))])
+    lo, hi = jnp.asarray(spec.lower, jnp.float32), jnp.asarray(spec.upper, jnp.float32)
+    links = jnp.asarray(ft.link)
+    fp, fn = jnp.asarray(ft.points, jnp.float32), jnp.asarray(ft.normals, jnp.float32)
+    ar = jnp.arange(ft.k)
+
+    def pose(params, R0):
+        return so3_exp(params["w"]) @ R0, params["t"]
+
+    def loss(params, R0, tp, tn, pen_pts):
+        R, t = pose(params, R0)
+        q = params["q"]
+        Rl, tl = kin.link_transforms(q)
+        Rw = R @ Rl[links]  # (K, 3, 3)
+        tw = jnp.einsum("ij,kj->ki", R, tl[links]) + t
+        cp = jnp.einsum("kij,kcj->kci", Rw, fp) + tw[:, None]  # (K, C, 3) candidate points
+        cn = jnp.einsum("kij,kcj->kci", Rw, fn)
+        d2 = jnp.sum((cp[:, :, None] - tp[None, None]) ** 2, -1)  # (K, C, K): fingertip k, candidate, target
+        best = jnp.argmin(d2, axis=1)  # (K, K) each fingertip's best candidate per target
+        pos = jnp.min(d2, axis=1)
+        ncos = jnp.take_along_axis(jnp.einsum("kcj,mj->kcm", cn, -tn), best[:, None, :], axis=1)[:, 0]
+        per_pos = jnp.mean(pos[ar[None], perms], axis=1)  # per permutation
+        per = per_pos + cfg.w_normal * jnp.mean(0.5 * (1 - ncos)[ar[None], perms], axis=1)
+        lim = jnp.sum(jax.nn.relu(q - hi) ** 2 + jax.nn.relu(lo - q) ** 2)
+        T = jnp.eye(4).at[:3, :3].set(R).at[:3, 3].set(t)
+        pen = cm.penetration_cost(T, jnp.clip(q, lo, hi), pen_pts) / pen_pts.shape[0]
+        return jnp.min(per) + cfg.w_limits * lim + cfg.w_penetration * pen, jnp.sqrt(jnp.min(per_pos))
+
+    opt = optax.adamw(cfg.lr, weight_decay=0.0)
+
+    def solve(R0, t0, tp, tn, pen_pts):
+        params = {"w": jnp.zeros(3), "t": t0, "q": jnp.asarray(spec.q_open, jnp.float32)}
+
+        def step(carry, _):
+            params, state = carry
+            (val, _), g = jax.value_and_grad(loss, has_aux=True)(params, R0, tp, tn, pen_pts)
+            upd, state = opt.update(g, state, params)
+            params = optax.apply_updates(params, upd)
+            params["q"] = jnp.clip(params["q"], lo, hi)
+            return (params, state), val
+
+        (params, _), _ = jax.lax.scan(step, (params, opt.init(params)), None, length=cfg.steps)
+        _, err = loss(params, R0, tp, tn, pen_pts)
+        R, t = pose(params, R0)
+        return R, t, params["q"], err
+
+    return jax.jit(jax.vmap(solve, in_axes=(0, 0, 0, 0, None)))
+
+
 def sample_contact_matching(spec: GripperSpec, points: np.ndarray, normals: np.ndarray,
                             cfg: ContactMatchingConfig = ContactMatchingConfig(), *, seed: int = 0):
     """Dexterous grasps on an object given its surface samples (object frame).
@@ -110,68 +168,15 @@ def sample_contact_matching(spec: GripperSpec, points: np.ndarray, normals: np.n
     if ft.k == 0:
         raise ValueError(f"gripper '{spec.name}' has no contact candidates; contact matching needs them")
     rng = np.random.default_rng(seed)
-    kin = kinematics(spec)
-    cm = collision_model(spec)
     seeds = _fps_np(points, cfg.seeds, start=int(rng.integers(len(points))))
+    if len(seeds) < cfg.seeds:  # keep the solver's static batch size
+        seeds = np.resize(seeds, cfg.seeds)
     tp, tn = _targets(points, normals, seeds, ft.k, cfg, rng)
     R0, t0 = _initial_poses(spec, points[seeds], normals[seeds], cfg, rng)
-    pen_idx = rng.choice(len(points), size=min(cfg.penetration_points, len(points)), replace=False)
-    pen_pts = jnp.asarray(points[pen_idx], jnp.float32)
-    perms = jnp.asarray(list(itertools.permutations(range(ft.k))) if ft.k <= 5 else [tuple(range(ft.k))])
-    lo, hi = jnp.asarray(spec.lower, jnp.float32), jnp.asarray(spec.upper, jnp.float32)
-    links = jnp.asarray(ft.link)
-    fp, fn = jnp.asarray(ft.points, jnp.float32), jnp.asarray(ft.normals, jnp.float32)
-
-    def pose(params, R0):
-        R = so3_exp(params["w"]) @ R0
-        return R, params["t"]
-
-    def loss(params, R0, tp, tn):
-        R, t = pose(params, R0)
-        q = params["q"]
-        Rl, tl = kin.link_transforms(q)
-        Rw = R @ Rl[links]  # (K, 3, 3)
-        tw = jnp.einsum("ij,kj->ki", R, tl[links]) + t
-        cp = jnp.einsum("kij,kcj->kci", Rw, fp) + tw[:, None]  # (K, C, 3)
-        cn = jnp.einsum("kij,kcj->kci", Rw, fn)
-        # cost of fingertip k on target j: its best candidate
-        d2 = jnp.sum((cp[:, :, None] - tp[None, None]) ** 2, -1)  # (K, C, K)
-        best = jnp.argmin(d2, axis=1)  # (K, K)
-        pos = jnp.min(d2, axis=1)  # (K, K)
-        ncos = jnp.einsum("kcj,mj->kcm", cn, -tn)  # (K, C, K)
-        ncos = jnp.take_along_axis(ncos, best[:, None, :], axis=1)[:, 0]
-        nrm = 0.5 * (1 - ncos)
-        ar = jnp.arange(ft.k)
-        per = jnp.mean(pos[ar[None], perms], axis=1) + cfg.w_normal * jnp.mean(nrm[ar[None], perms], axis=1)
-        match = jnp.min(per)
-        lim = jnp.sum(jax.nn.relu(q - hi) ** 2 + jax.nn.relu(lo - q) ** 2)
-        T = jnp.eye(4).at[:3, :3].set(R).at[:3, 3].set(t)
-        pen = cm.penetration_cost(T, jnp.clip(q, lo, hi), pen_pts) / pen_pts.shape[0]
-        err = jnp.sqrt(jnp.min(jnp.mean(pos[ar[None], perms], axis=1)))
-        return match + cfg.w_limits * lim + cfg.w_penetration * pen, err
-
-    opt = optax.adamw(cfg.lr, weight_decay=0.0)
-
-    def solve(R0, t0, tp, tn):
-        params = {"w": jnp.zeros(3), "t": t0, "q": jnp.asarray(spec.q_open, jnp.float32)}
-        state = opt.init(params)
-
-        def step(carry, _):
-            params, state = carry
-            (val, err), g = jax.value_and_grad(loss, has_aux=True)(params, R0, tp, tn)
-            upd, state = opt.update(g, state, params)
-            params = optax.apply_updates(params, upd)
-            params["q"] = jnp.clip(params["q"], lo, hi)
-            return (params, state), val
-
-        (params, _), _ = jax.lax.scan(step, (params, state), None, length=cfg.steps)
-        _, err = loss(params, R0, tp, tn)
-        R, t = pose(params, R0)
-        return R, t, params["q"], err
-
-    f = jax.jit(jax.vmap(solve))
+    pen_idx = rng.choice(len(points), size=cfg.penetration_points, replace=len(points) < cfg.penetration_points)
+    f = _solver(spec, cfg)
     R, t, q, err = f(jnp.asarray(R0, jnp.float32), jnp.asarray(t0, jnp.float32), jnp.asarray(tp, jnp.float32),
-                     jnp.asarray(tn, jnp.float32))
+                     jnp.asarray(tn, jnp.float32), jnp.asarray(points[pen_idx], jnp.float32))
     R, t, q, err = (np.asarray(x, dtype=float) for x in (R, t, q, err))
     T = np.tile(np.eye(4), (len(R), 1, 1))
     T[:, :3, :3], T[:, :3, 3] = R, t
@@ -180,4 +185,3 @@ def sample_contact_matching(spec: GripperSpec, points: np.ndarray, normals: np.n
 
 
 __all__ = ["ContactMatchingConfig", "sample_contact_matching"]
-_ = math

@@ -71,7 +71,7 @@ def run_demo(out: Path, cfg: DemoConfig, console) -> dict:
 
     from ._data_commands import datagen
     from ._objects import load_objects
-    from ._pointcloud import CloudConfig, scene_point_cloud
+    from ._capture import CloudConfig, scene_point_cloud
     from ._render import render_scene
     from ._scenes import generate_scene
 

@@ -17,9 +17,18 @@ OBJECT_PREFIX = "object/"
 TABLE_GEOM = "table"
 
 
+def _prism_vertices(radius: float, half_length: float, segments: int) -> np.ndarray:
+    a = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
+    ring = np.stack([radius * np.cos(a), radius * np.sin(a)], axis=1)
+    return np.concatenate([np.c_[ring, np.full(segments, -half_length)], np.c_[ring, np.full(segments, half_length)]])
+
+
 def object_elements(obj: ObjectSpec, pose: Pose | None = None, *, base_dir: str | Path | None = None,
-                    free: bool = True) -> tuple[list[ET.Element], ET.Element]:
-    """Mesh assets and the body of one object (``object/<id>``), free-floating unless ``free=False``."""
+                    free: bool = True, cylinder_segments: int = 0) -> tuple[list[ET.Element], ET.Element]:
+    """Mesh assets and the body of one object (``object/<id>``), free-floating unless ``free=False``.
+
+    ``cylinder_segments > 0`` replaces cylinder primitives by convex prisms of that many sides (MJX
+    has no cylinder-box collision)."""
     name = f"{OBJECT_PREFIX}{obj.id}"
     body = ET.Element("body", name=name)
     if pose is not None:
@@ -27,13 +36,9 @@ def object_elements(obj: ObjectSpec, pose: Pose | None = None, *, base_dir: str 
         body.set("quat", _fmt(pose.quat_wxyz))
     if free:
         ET.SubElement(body, "freejoint", name=name)
-    n_geoms = len(obj.collision) + len(obj.primitives)
     common = {"friction": _fmt(obj.friction), "contype": str(WORLD_CONTYPE), "conaffinity": str(WORLD_CONAFFINITY),
               "rgba": "0.85 0.55 0.3 1"}
-    if obj.mass is not None:
-        common["mass"] = f"{obj.mass / n_geoms:.10g}"
-    else:
-        common["density"] = f"{obj.density:g}"
+    common["density"] = f"{obj.density if obj.mass is None else _density_for_mass(obj, base_dir):.10g}"
     assets = []
     for k, ref in enumerate(obj.collision):
         path = ref.resolve(base_dir)
@@ -44,10 +49,33 @@ def object_elements(obj: ObjectSpec, pose: Pose | None = None, *, base_dir: str 
         ET.SubElement(body, "geom", name=f"{name}/{k}", type="mesh", mesh=mesh, **common)
     for k, prim in enumerate(obj.primitives):
         size = np.asarray(prim.size) * obj.scale
-        g = ET.SubElement(body, "geom", name=f"{name}/p{k}", type=prim.kind, size=_fmt(size), **common)
+        if prim.kind == "cylinder" and cylinder_segments > 0:
+            mesh = f"{name}/prism{k}"
+            assets.append(ET.Element("mesh", name=mesh, vertex=_fmt(_prism_vertices(size[0], size[1], cylinder_segments))))
+            g = ET.SubElement(body, "geom", name=f"{name}/p{k}", type="mesh", mesh=mesh, **common)
+        else:
+            g = ET.SubElement(body, "geom", name=f"{name}/p{k}", type=prim.kind, size=_fmt(size), **common)
         g.set("pos", _fmt(np.asarray(prim.pose.pos) * obj.scale))
         g.set("quat", _fmt(prim.pose.quat_wxyz))
     return assets, body
+
+
+_DENSITY_CACHE: dict[tuple, float] = {}
+
+
+def _density_for_mass(obj: ObjectSpec, base_dir) -> float:
+    """The uniform density giving the object its declared mass (mass spread by volume, not per geom)."""
+    key = (obj.model_dump_json(), str(base_dir))
+    if key not in _DENSITY_CACHE:
+        probe = obj.model_copy(update={"mass": None, "density": 1000.0})
+        assets, body = object_elements(probe, None, base_dir=base_dir)
+        root = ET.Element("mujoco")
+        if assets:
+            ET.SubElement(root, "asset").extend(assets)
+        ET.SubElement(root, "worldbody").append(body)
+        m = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
+        _DENSITY_CACHE[key] = 1000.0 * obj.mass / float(m.body_mass[1])
+    return _DENSITY_CACHE[key]
 
 
 def table_element(table: TableSpec) -> ET.Element:
@@ -77,13 +105,14 @@ class SceneHandle:
 
 
 def scene_xml(scene: SceneSpec | None = None, spec: GripperSpec | None = None, *, objects: list[tuple[ObjectSpec, Pose]] | None = None,
-              options: SimOptions = SimOptions(), base_dir: str | Path | None = None, table: TableSpec | None = None) -> str:
+              options: SimOptions = SimOptions(), base_dir: str | Path | None = None, table: TableSpec | None = None,
+              cylinder_segments: int = 0) -> str:
     """MJCF of a scene (its objects and table) or of loose ``objects``, with an optional gripper."""
     placed = [(o.object, o.pose) for o in scene.objects] if scene is not None else list(objects or [])
     table = scene.table if scene is not None and table is None else table
     assets, bodies = [], []
     for obj, pose in placed:
-        a, b = object_elements(obj, pose, base_dir=base_dir)
+        a, b = object_elements(obj, pose, base_dir=base_dir, cylinder_segments=cylinder_segments)
         assets += a
         bodies.append(b)
     world = ([table_element(table)] if table is not None else []) + bodies

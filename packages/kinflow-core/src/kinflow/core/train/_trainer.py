@@ -106,11 +106,13 @@ def latest_checkpoint(cfg: TrainConfig) -> Path | None:
 
 
 def train(cfg: TrainConfig, *, resume: bool = False, log=None, progress: Callable[[int, dict], None] | None = None,
-          stop_at: int | None = None) -> dict:
+          stop_at: int | None = None, max_seconds: float | None = None) -> dict:
     """Run (or continue) training; returns the last step's metrics and the checkpoint path.
 
-    ``stop_at`` ends the run early at that step (a checkpoint is written), as an interruption would.
+    ``stop_at`` ends the run early at that step, ``max_seconds`` once that much time has passed
+    (a checkpoint is written either way), as an interruption would.
     """
+    t_start = time.perf_counter()
     ds = Dataset(cfg.dataset)
     names = gripper_names(cfg, ds)
     data_grippers = [n for n in names if n != cfg.dummy or n in ds.grippers]
@@ -161,10 +163,14 @@ def train(cfg: TrainConfig, *, resume: bool = False, log=None, progress: Callabl
             log.log_metrics(step, **last, **_memory())
         if progress:
             progress(step + 1, last)
-        if (step + 1) % cfg.checkpoint_every == 0 or step + 1 == end:
+        out_of_time = max_seconds is not None and time.perf_counter() - t_start > max_seconds
+        if (step + 1) % cfg.checkpoint_every == 0 or step + 1 == end or out_of_time:
             path = write_checkpoint(cfg, params, opt_state, step + 1, names)
             if log:
                 log.event("checkpoint", f"wrote {path}", path=str(path), step=step + 1)
+        if out_of_time:
+            end = step + 1
+            break
     net = eqx.combine(params, static)
     return {"metrics": last, "checkpoint": latest_checkpoint(cfg), "model": net, "step": end}
 
