@@ -1,0 +1,69 @@
+"""The judge's parameters: one frozen config, defaults = the reference grasp protocol."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+DIRECTIONS = ("+x", "-x", "+y", "-y", "+z", "-z")
+
+
+class EvalConfig(BaseModel):
+    """Parameters of the three protocols (collision check, zero-gravity impulse test, lift test).
+
+    Defaults follow the reference protocol (``anchor-facts.md``); fields marked *kinflow* are
+    choices the reference leaves open. Override with ``EvalConfig(**overrides)`` or
+    ``cfg.model_copy(update=...)``; the resolved config is written into every result and run log.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    # -- collision check: the pose itself and +-shift along each local axis of the base (7 checks)
+    collision_shift: float = Field(0.002, ge=0, description="m, shift along the base's local x, y, z")
+    collision_tolerance: float = Field(1e-4, ge=0, description="m; penetration deeper than this is a collision (kinflow)")
+    collision_dofs: Literal["grasp", "open"] = Field(
+        "grasp", description="DoF vector checked: the grasp's own (where simulation starts) or the spec's q_open (kinflow)")
+    reject_initial_collision: bool = Field(
+        True, description="impulse / lift: a grasp penetrating at its pose is rejected before simulating (kinflow)")
+
+    # -- closing motion (both dynamic protocols)
+    close_steps: int | None = Field(None, ge=0, description="None: the spec's motion.close_steps")
+    close_profile: Literal["step", "linear"] = Field(
+        "step", description="step: targets jump to q_closed and are held; linear: ramp from the grasp DoFs (kinflow)")
+
+    # -- zero-gravity impulse test (single object, no table)
+    impulse_force: float = Field(100.0, ge=0, description="N, on the object's centre of mass")
+    impulse_pulses: int = Field(5, ge=0)
+    impulse_pulse_steps: int = Field(1, ge=1, description="steps the force is on, per pulse")
+    impulse_free_steps: int = Field(10, ge=0, description="free steps after each pulse")
+    impulse_settle_steps: int = Field(500, ge=0, description="free steps after the pulses, then contact is checked")
+    impulse_directions: tuple[Literal["+x", "-x", "+y", "-y", "+z", "-z"], ...] = DIRECTIONS
+    impulse_reset: bool = Field(True, description="restore the closed state before each direction (kinflow)")
+
+    # -- lift test (clutter, gravity)
+    lift_height: float = Field(0.3, ge=0, description="m, the mocap base rises along world z")
+    lift_steps: int = Field(3000, ge=1)
+    lift_check_every: int = Field(100, ge=1, description="steps between contact checks")
+    lift_min_rise: float = Field(0.5, ge=0, le=1, description="the object must rise this fraction of lift_height (kinflow)")
+    gravity: float = Field(9.81, ge=0, description="m/s^2, lift test only")
+
+    # -- simulator
+    timestep: float = Field(0.001, gt=0)
+    impratio: float = Field(3.0, gt=0)
+    noslip_iterations: int = Field(3, ge=0, description="CPU only: MJX has no noslip solver and uses 0")
+    max_speed: float = Field(100.0, gt=0, description="m/s or rad/s; faster is 'sim_unstable' (kinflow)")
+
+    @property
+    def directions(self) -> tuple[str, ...]:
+        return tuple(self.impulse_directions)
+
+    def resolved_close_steps(self, spec) -> int:
+        return spec.motion.close_steps if self.close_steps is None else self.close_steps
+
+    @classmethod
+    def quick(cls, **overrides) -> EvalConfig:
+        """Tiny step counts for tests and smoke runs (not the reference protocol)."""
+        base = dict(close_steps=200, impulse_pulses=2, impulse_free_steps=5, impulse_settle_steps=50,
+                    lift_height=0.05, lift_steps=300, lift_check_every=100)
+        return cls(**{**base, **overrides})

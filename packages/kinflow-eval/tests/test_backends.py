@@ -1,0 +1,58 @@
+"""The backends give the same verdicts: the process pool equals in-process, and MJX agrees with CPU
+MuJoCo on >= 95 % of grasps (primitive objects; MJX on CPU compiles slowly, so one function per test)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from kinflow.eval import EvalConfig, agreement, collision_check, lift_test
+
+LIFT = EvalConfig(close_steps=100, lift_steps=100, lift_check_every=50, lift_height=0.02)
+
+
+def _mixed_grasps(helpers, n=20, seed=0):
+    """Near-centred grasps (hold), far ones (touch nothing) and low ones (collide), plus random yaw."""
+    rng = np.random.default_rng(seed)
+    pos, yaw = [], []
+    for i in range(n):
+        kind = i % 3
+        x = rng.uniform(-0.025, 0.025) if kind == 0 else (rng.uniform(0.12, 0.2) if kind == 1 else rng.uniform(-0.03, 0.03))
+        z = rng.uniform(0.175, 0.185) if kind < 2 else rng.uniform(0.11, 0.14)
+        pos.append((x, rng.uniform(-0.004, 0.004), z))
+        yaw.append(rng.uniform(-0.2, 0.2))
+    return helpers.franka_grasps(pos, np.array(yaw))
+
+
+def test_process_pool_equals_in_process(helpers):
+    scene = helpers.box_scene()
+    grasps = _mixed_grasps(helpers, n=6)
+    a = lift_test(scene, "franka", grasps, LIFT, workers=1)
+    b = lift_test(scene, "franka", grasps, LIFT, workers=2, chunk_size=2)
+    assert a.reasons == b.reasons
+    for k in a.info:
+        np.testing.assert_array_equal(a.info[k], b.info[k], err_msg=k)
+    assert len(set(a.reasons)) == 3  # held, no contact and collision all occur
+
+
+@pytest.mark.slow
+def test_mjx_agrees_with_cpu_collision(helpers):
+    scene = helpers.box_scene()
+    grasps = _mixed_grasps(helpers, n=24, seed=1)
+    cpu = collision_check(scene, "franka", grasps, workers=1)
+    mjx = collision_check(scene, "franka", grasps, backend="mjx")
+    assert mjx.backend == "mjx" and len(set(cpu.reasons)) >= 2
+    assert agreement(cpu, mjx) >= 0.95, list(zip(cpu.reasons, mjx.reasons))
+    free = cpu.success & mjx.success
+    np.testing.assert_allclose(mjx.info["penetration"][free], cpu.info["penetration"][free], atol=2e-4)
+
+
+@pytest.mark.slow
+def test_mjx_agrees_with_cpu_lift(helpers):
+    scene = helpers.box_scene()
+    grasps = _mixed_grasps(helpers, n=21, seed=2)
+    cpu = lift_test(scene, "franka", grasps, LIFT, workers=1)
+    mjx = lift_test(scene, "franka", grasps, LIFT, backend="mjx", chunk_size=21)
+    assert len(set(cpu.reasons)) == 3
+    assert agreement(cpu, mjx) >= 0.95, list(zip(cpu.reasons, mjx.reasons))
+    assert agreement(cpu, mjx, level="code") >= 0.9
+    assert (mjx.config["noslip_iterations"], mjx.config["noslip_iterations_used"]) == (3, 0)  # MJX has no noslip
