@@ -66,7 +66,7 @@ def run_demo(out: Path, cfg: DemoConfig, console) -> dict:
     from kinflow.core import Dataset, SceneSpec, registry
     from kinflow.core.cli import run_log
     from kinflow.core.model import FlowNetConfig
-    from kinflow.core.train import TrainConfig, load_model, make_sampler, to_grasp_set, train
+    from kinflow.core.train import TrainConfig, assign_objects, load_model, make_sampler, to_grasp_set, train
     from kinflow.eval import EvalConfig, collision_check, lift_test, njd_of, render_grasps, success_rate
 
     from ._data_commands import datagen
@@ -105,13 +105,13 @@ def run_demo(out: Path, cfg: DemoConfig, console) -> dict:
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     with run_log("train", tcfg.model_dump(mode="json")) as tlog, Progress(
-            TextColumn("{task.description}"), BarColumn(), TextColumn("step {task.completed} loss {task.fields[loss]}"),
+            TextColumn("{task.description}"), BarColumn(), TextColumn("step {task.fields[step]} loss {task.fields[loss]}"),
             TimeElapsedColumn(), console=console) as bar:
-        task = bar.add_task(f"training ({cfg.minutes:g} min budget)", total=cfg.minutes * 60, loss="-")
+        task = bar.add_task(f"training ({cfg.minutes:g} min budget)", total=cfg.minutes * 60, loss="-", step=0)
 
         result = train(tcfg, log=tlog, max_seconds=cfg.minutes * 60,
                        progress=lambda s, m: bar.update(task, completed=min(time.perf_counter() - t0, cfg.minutes * 60),
-                                                        loss=f"{m['loss']:.3g}"))
+                                                        loss=f"{m['loss']:.3g}", step=s))
     timings["train_s"] = time.perf_counter() - t0
     loss_png = _loss_png(tlog.path, report_dir / "loss.png")
 
@@ -140,6 +140,7 @@ def run_demo(out: Path, cfg: DemoConfig, console) -> dict:
         for guided in (False, True):
             sampler = make_sampler(net, g, n=cfg.samples, flow=tcfg2.flow, collision_guidance=guided)
             gs = to_grasp_set(g, sampler(pts, jax.random.PRNGKey(cfg.seed)), scene_id=scene.id)
+            gs = assign_objects(gs, cloud.points, cloud.object_index, cloud.object_ids)
             gs.save(report_dir / f"{g}-{'guided' if guided else 'plain'}.npz")
             col = collision_check(scene, spec, gs, ecfg, backend=backend, base_dir=out / "heldout")
             lift = lift_test(scene, spec, gs, ecfg, backend=backend, base_dir=out / "heldout")

@@ -90,6 +90,22 @@ def load_points(path: Path, n_points: int, voxel: float = 0.001):
     return pts.astype(np.float32)
 
 
+def _cloud_labels(scene: Path, pts):
+    """(object_index, object_ids) for sampled points, when the scene's cloud labels them."""
+    import numpy as np
+
+    cloud = scene.with_suffix(".cloud.npz") if scene.suffix == ".json" else scene
+    if cloud.suffix != ".npz" or not cloud.is_file():
+        return None
+    with np.load(cloud, allow_pickle=False) as z:
+        if "object_ids" not in z.files:
+            return None
+        P, idx, ids = z["points"], z["object_index"], [str(s) for s in z["object_ids"]]
+    nearest = np.concatenate([np.argmin(((c[:, None, :] - P[None]) ** 2).sum(-1), axis=1)
+                              for c in np.array_split(np.asarray(pts), max(1, len(pts) // 512))])
+    return idx[nearest], ids
+
+
 def sample_cmd(
     checkpoint: Path = typer.Option(..., "--checkpoint", help="a checkpoint written by kinflow train"),
     scene: Path = typer.Option(..., "--scene", help="scene JSON (with its .cloud.npz), cloud .npz, .ply or .npy"),
@@ -108,7 +124,7 @@ def sample_cmd(
 
     from .._registry import registry
     from ..cli import console, run_log
-    from ._sample import make_sampler, to_grasp_set
+    from ._sample import assign_objects, make_sampler, to_grasp_set
     from ._trainer import load_model
 
     registry.get(gripper)
@@ -120,6 +136,7 @@ def sample_cmd(
     if method not in ("euler", "heun"):
         raise ValueError(f"--method must be euler or heun, not '{method}'")
     pts = load_points(scene, cfg.model.n_points)
+    labels = _cloud_labels(scene, pts)
     settings = {"checkpoint": str(checkpoint), "scene": str(scene), "gripper": gripper, "n": n, "steps": steps,
                 "method": method, "guidance": guidance, "collision_guidance": collision_guidance, "seed": seed}
     with run_log("sample", settings) as log:
@@ -128,6 +145,8 @@ def sample_cmd(
         res = sampler(jax.numpy.asarray(pts), jax.random.PRNGKey(seed))
         state, traj = res if path else (res, None)
         gs = to_grasp_set(gripper, state, traj, scene_id=scene.stem)
+        if labels is not None:
+            gs = assign_objects(gs, pts, *labels)
         gs.save(out)
         log.point_cloud("/scene/cloud", pts)
         log.event("artifact", f"wrote {out}", path=str(out), n=len(gs))

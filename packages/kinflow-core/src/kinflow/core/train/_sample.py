@@ -74,3 +74,27 @@ def to_grasp_set(gripper: str, state: GraspState, path: GraspState | None = None
         extra["path_poses"] = np.swapaxes(Tp, 0, 1)
         extra["path_dofs"] = np.swapaxes(spec.denormalize(up) if spec.n_dofs else up, 0, 1)
     return GraspSet(gripper, T, q, gripper_version=spec.version, scene_id=scene_id, extra=extra)
+
+
+def assign_objects(gs: GraspSet, points: np.ndarray, object_index: np.ndarray, object_ids) -> GraspSet:
+    """Name each grasp's target: the object of the cloud point nearest its fingertips' centroid.
+
+    Args:
+        points: (P, 3) scene cloud; object_index: (P,) index into ``object_ids`` (-1 = table).
+    """
+    from .. import kinematics
+
+    spec = registry.get(gs.gripper)
+    on_obj = np.asarray(object_index) >= 0
+    if not on_obj.any() or len(gs) == 0:
+        return gs
+    kin = kinematics(spec)
+    links = np.array([kin.link_index(c.link) for c in spec.contacts]) if spec.contacts else np.array([0])
+    local = np.array([c.point for c in spec.contacts]) if spec.contacts else np.zeros((1, 3))
+    tips = np.asarray(kin.points(np.asarray(gs.dofs, np.float32), links, local), dtype=float).mean(1)  # (N, 3) base frame
+    centre = np.einsum("nij,nj->ni", gs.poses[:, :3, :3], tips) + gs.poses[:, :3, 3]
+    P = np.asarray(points)[on_obj]
+    idx = np.asarray(object_index)[on_obj]
+    d = np.linalg.norm(centre[:, None, :] - P[None], axis=-1)
+    ids = np.asarray(list(object_ids), dtype=str)[idx[np.argmin(d, axis=1)]]
+    return GraspSet(gs.gripper, gs.poses, gs.dofs, ids, gs.labels, gs.scores, gs.gripper_version, gs.scene_id, gs.extra)
