@@ -59,3 +59,25 @@ def test_penetration_cost_gradient_pushes_out():
     assert cost > 0 and bool(jnp.all(jnp.isfinite(g)))
     step = -1e-2 * g / jnp.linalg.norm(g)
     assert cm.penetration_cost(T.at[:3, 3].set(step), jnp.array([0.04]), pts) < cost
+
+
+def test_collision_guidance_reduces_penetration_of_a_gripper():
+    """The sampler's correction step, on the real Franka primitives against a cloud of box points."""
+    from kinflow.core.flow import GraspState, collision_correction
+
+    spec = registry.get("franka")
+    cm = collision_model(spec)
+    rng = np.random.default_rng(0)
+    pts = jnp.asarray(rng.uniform(-1, 1, (800, 3)) * np.array([0.05, 0.05, 0.03]) + np.array([0, 0, 0.1]))
+    lo, hi = spec.lower, spec.upper
+
+    def cost(x):
+        T = jnp.eye(4).at[:3, :3].set(x.R).at[:3, 3].set(x.p)
+        return cm.penetration_cost(T, lo + (x.u + 1) * 0.5 * (hi - lo), pts)
+
+    x = GraspState(jnp.eye(3), jnp.array([0.0, 0.0, 0.02]), jnp.array([1.0]))  # palm buried in the points
+    c0 = float(cost(x))
+    assert c0 > 0
+    corr = jax.jit(collision_correction(cost, start=0.0, iters=10, lr=0.005))
+    y = corr(x, jnp.asarray(0.9))
+    assert float(cost(y)) < 0.5 * c0

@@ -1,0 +1,144 @@
+"""Training: exact resume, NaN guard, data parallel = single device, checkpoints, overfitting one object."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import jax
+import numpy as np
+import pytest
+from kinflow_testing import toy_dataset
+
+from kinflow.core.model import FlowNetConfig
+from kinflow.core.train import CheckpointError, TrainConfig, TrainingStopped, latest_checkpoint, load_checkpoint, train
+
+OPTIM = {"init_lr": 1e-4, "peak_lr": 2e-3, "warmup_steps": 5, "decay_steps": 400, "end_lr": 2e-4}
+
+
+@pytest.fixture(scope="module")
+def toy(tmp_path_factory):
+    return toy_dataset(tmp_path_factory.mktemp("toy") / "data", n_grasps=64, n_points=512)
+
+
+def config(toy, out, **kw):
+    base = dict(dataset=str(toy), out=str(out), model=FlowNetConfig.tiny(n_points=512), grasps_per_scene=8,
+                steps=4, checkpoint_every=2, optim=OPTIM, seed=1)
+    return TrainConfig(**{**base, **kw})
+
+
+def leaves(path):
+    with np.load(path, allow_pickle=False) as z:
+        return {k: z[k] for k in z.files if k != "meta"}
+
+
+def test_resume_is_bit_identical(toy, tmp_path):
+    full = train(config(toy, tmp_path / "a"))
+    train(config(toy, tmp_path / "b"), stop_at=2)
+    assert latest_checkpoint(config(toy, tmp_path / "b")).name == "step_00000002.npz"
+    resumed = train(config(toy, tmp_path / "b"), resume=True)
+    a, b = leaves(full["checkpoint"]), leaves(resumed["checkpoint"])
+    assert a.keys() == b.keys()
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+def test_checkpoint_errors_name_the_file(toy, tmp_path):
+    r = train(config(toy, tmp_path / "c", steps=2))
+    path = r["checkpoint"]
+    data = path.read_bytes()
+    bad = tmp_path / "truncated.npz"
+    bad.write_bytes(data[: len(data) // 3])
+    import equinox as eqx
+
+    params = eqx.filter(r["model"], eqx.is_inexact_array)
+    with pytest.raises(CheckpointError, match="truncated.npz"):
+        load_checkpoint(bad, params)
+
+
+def test_nonfinite_steps_are_skipped_then_stop(toy, tmp_path):
+    cfg = config(toy, tmp_path / "nan", steps=30, optim={**OPTIM, "init_lr": 1e12, "peak_lr": 1e12, "end_lr": 1e12},
+                 nan_patience=3)
+    with pytest.raises(TrainingStopped, match="non-finite steps in a row"):
+        train(cfg)
+
+
+def test_data_parallel_loss_equals_single_device(toy, tmp_path):
+    """Two CPU devices (XLA host platform) give the loss of one device on the same batch."""
+    code = textwrap.dedent(f"""
+        import os, sys, json
+        import jax, equinox as eqx, numpy as np
+        sys.path.insert(0, {str(os.path.dirname(__file__))!r})
+        from kinflow.core import Dataset
+        from kinflow.core.model import FlowNetConfig
+        from kinflow.core.train import TrainConfig, build_model, prepare, batch_loss
+        from kinflow.core.train._trainer import shard_batch, _mesh
+        cfg = TrainConfig(dataset={str(toy)!r}, model=FlowNetConfig.tiny(n_points=512), grasps_per_scene=8)
+        ds = Dataset(cfg.dataset)
+        net = build_model(cfg, ["dummy", "franka"])
+        raw = next(ds.batches(grasps_per_scene=8))
+        arrays = prepare(raw, seed=0, step=0, rotate_z=True, shuffle_points=True, uncond_units=1, dummy="dummy")
+        key = jax.random.PRNGKey(0)
+        f = eqx.filter_jit(lambda n, b: batch_loss(n, b, key, cfg.flow)[0])
+        one = float(f(net, shard_batch(arrays, None)))
+        mesh = _mesh()
+        two = float(f(net, shard_batch(arrays, mesh)))
+        print(json.dumps({{"devices": jax.device_count(), "one": one, "two": two}}))
+    """)
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "JAX_PLATFORMS": "cpu"}
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]
+    import json
+
+    r = json.loads(p.stdout.strip().splitlines()[-1])
+    assert r["devices"] == 2
+    assert r["two"] == pytest.approx(r["one"], rel=1e-5)
+
+
+@pytest.mark.slow
+def test_overfit_one_object(toy, tmp_path):
+    """On a one-object dataset the loss falls ≥ 10×, sampled grasps land near the training grasps,
+    and they pass kinflow-eval's lift test far more often than random poses do."""
+    from kinflow.core import Dataset, GraspSet, read_run
+    from kinflow.core.flow import so3_log
+    from kinflow.core.train import load_model, make_sampler, to_grasp_set
+    from kinflow.eval import EvalConfig, lift_test
+
+    from kinflow.core import RunLog
+
+    cfg = config(toy, tmp_path / "fit", steps=400, grasps_per_scene=16, checkpoint_every=400, rotate_z=False, log_every=1,
+                 optim={**OPTIM, "decay_steps": 400})
+    with RunLog.create(tmp_path / "runs", command="train", config=cfg) as log:
+        r = train(cfg, log=log)
+    steps, loss = read_run(log.path).metric("loss")
+    first, last = np.median(loss[:10]), np.median(loss[-20:])
+    assert last * 10 <= first, f"loss fell only from {first:.3g} to {last:.3g}"
+    net, tcfg, _ = load_model(r["checkpoint"])
+    ds = Dataset(toy)
+    sid = ds.scene_ids()[0]
+    pts = jax.numpy.asarray(ds.cloud(sid).points)
+    sampler = make_sampler(net, "franka", n=32, flow=tcfg.flow, collision_guidance=True)
+    gs = to_grasp_set("franka", sampler(pts, jax.random.PRNGKey(0)), scene_id=sid)
+    gs = GraspSet("franka", gs.poses, gs.dofs, ["box"] * len(gs), gripper_version="1.0.0", scene_id=sid)
+    train_gs = ds.grasps(sid, "franka")
+    dpos = np.linalg.norm(gs.poses[:, None, :3, 3] - train_gs.poses[None, :, :3, 3], axis=-1)
+    rel = np.einsum("nij,mik->nmjk", gs.poses[:, :3, :3], train_gs.poses[:, :3, :3])
+    drot = np.linalg.norm(np.asarray(so3_log(jax.numpy.asarray(rel.reshape(-1, 3, 3)))), axis=-1).reshape(dpos.shape)
+    near = ((dpos < 0.03) & (drot < 0.5)).any(axis=1).mean()
+    print(f"loss {first:.3g} -> {last:.3g}; near a training grasp: {near:.0%}")
+    assert near >= 0.2, f"only {near:.0%} of samples near a training grasp"
+    ecfg = EvalConfig.quick()
+    held = lift_test(ds.scene(sid), "franka", gs, ecfg).success.mean()
+    rng = np.random.default_rng(0)
+    from kinflow.core.flow import random_rotation
+
+    Rr = np.asarray(random_rotation(jax.random.PRNGKey(1), (32,)))
+    Tr = np.tile(np.eye(4), (32, 1, 1))
+    Tr[:, :3, :3] = Rr
+    Tr[:, :3, 3] = np.asarray(pts).mean(0) + rng.normal(size=(32, 3)) * 0.1
+    rand = GraspSet("franka", Tr, rng.uniform(0, 0.04, (32, 1)), ["box"] * 32)
+    held_random = lift_test(ds.scene(sid), "franka", rand, ecfg).success.mean()
+    print(f"lift test: sampled {held:.0%} held, random poses {held_random:.0%}")
+    assert held >= max(0.2, held_random + 0.15), f"held {held:.0%} vs random poses {held_random:.0%}"
