@@ -42,6 +42,7 @@ class FlowNetConfig(BaseModel):
     hidden: int = Field(64, ge=1, description="width of the scalar MLPs")
     tp_channels: int = Field(32, ge=1, description="channels entering the fully connected tensor products")
     dot_channels: int = Field(8, ge=1, description="channels whose per-ℓ dot products condition an edge")
+    dir_channels: int = Field(16, ge=1, description="dir_mod channels of each token-graph message")
 
     # encodings
     time_dim: int = Field(32, ge=2)
@@ -51,7 +52,7 @@ class FlowNetConfig(BaseModel):
     dist_encoding: Literal["sinusoidal", "bessel"] = "sinusoidal"
     bessel_cutoff: float = Field(2.0, gt=0, description="cut-off of the Bessel basis (scaled units)")
     position_scale: float = Field(10.0, gt=0, description="metres → network units")
-    eps_dist: float = Field(1e-4, gt=0, description="edges shorter than this (network units) carry no direction")
+    eps_dist: float = Field(1e-3, gt=0, description="edges shorter than this (network units) carry no direction")
 
     @model_validator(mode="after")
     def _check(self) -> "FlowNetConfig":
@@ -70,7 +71,7 @@ class FlowNetConfig(BaseModel):
             raise ValueError(f"FlowNetConfig: query_knn={self.query_knn} exceeds stage 0's {self.stage_points[0]} points")
         if self.m_max > self.l_max:
             raise ValueError(f"FlowNetConfig: m_max={self.m_max} exceeds l_max={self.l_max}")
-        for name in ("channels", "field_channels"):
+        for name in ("channels", "field_channels", "dir_channels"):
             if getattr(self, name) % self.heads:
                 raise ValueError(f"FlowNetConfig: {name}={getattr(self, name)} must be a multiple of heads={self.heads}")
         if any(c % self.heads for c in self.stage_channels):
@@ -98,6 +99,7 @@ class FlowNetConfig(BaseModel):
             hidden=16,
             tp_channels=4,
             dot_channels=2,
+            dir_channels=2,
             time_dim=8,
             dist_dim=8,
         )

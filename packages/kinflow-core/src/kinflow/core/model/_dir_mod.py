@@ -30,7 +30,7 @@ class DirMod(eqx.Module):
     eps: float = eqx.field(static=True)
     mlp: MLP
 
-    def __init__(self, n_scalars: int, channels: int, l_max: int, hidden: int, eps: float = 1e-4, *, key):
+    def __init__(self, n_scalars: int, channels: int, l_max: int, hidden: int, eps: float = 1e-3, *, key):
         self.l_max, self.channels, self.eps = l_max, channels, eps
         self.mlp = MLP(n_scalars, channels * (l_max + 1), hidden, key=key)
 

@@ -12,11 +12,12 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from . import _init as init
 from ._config import FlowNetConfig
 from ._encodings import encode_time
 from ._gripper_graph import N_POSE, N_RELATIONS, GripperGraph
 from ._kinematics_encoder import graph_scalars
-from ._message import MessageLayer
+from ._token_attention import TokenLayer
 
 
 class FlowHead(eqx.Module):
@@ -31,30 +32,27 @@ class FlowHead(eqx.Module):
     def __init__(self, cfg: FlowNetConfig, *, key):
         self.cfg = cfg
         C = cfg.channels
-        kr, kl, k1, k2, k3 = jax.random.split(key, 5)
+        kr, kl, k1, k2, k3 = init.split(key, 5)
         n_rel = 8
-        self.rel_emb = jax.random.normal(kr, (N_RELATIONS, n_rel))
-        n_extra = n_rel + 1 + cfg.time_dim
+        self.rel_emb = init.normal(kr, (N_RELATIONS, n_rel))
         self.layers = (
-            [MessageLayer(cfg, C, n_extra=n_extra, isotropic=True, key=k) for k in jax.random.split(kl, cfg.head_layers)]
+            [TokenLayer(cfg, n_rel + 1, cfg.time_dim, key=k) for k in init.split(kl, cfg.head_layers)]
             if cfg.head_layers
             else []
         )
-        self.w_rot = jax.random.normal(k1, (C,)) / np.sqrt(C)
-        self.w_trans = jax.random.normal(k2, (C,)) / np.sqrt(C)
-        self.w_joint = jax.random.normal(k3, (C,)) / np.sqrt(C)
-        self.b_joint = jnp.zeros(())
+        self.w_rot = init.normal(k1, (C,), 1 / np.sqrt(C))
+        self.w_trans = init.normal(k2, (C,), 1 / np.sqrt(C))
+        self.w_joint = init.normal(k3, (C,), 1 / np.sqrt(C))
+        self.b_joint = init.zeros(())
 
     def __call__(self, g: GripperGraph, x: Float[Array, "n c d"], pos: Float[Array, "n 3"], t) -> tuple:
         """Tokens in the gripper frame → (ω_base (3,), v_base (3,), q̇ (D,))."""
         dt = x.dtype
         with jax.named_scope("flow_head"):
-            n = g.n_tokens
-            nbr = jnp.broadcast_to(jnp.arange(n), (n, n))
-            t_enc = jnp.broadcast_to(encode_time(jnp.asarray(t, dt), self.cfg), (n, n, self.cfg.time_dim))
-            extra = jnp.concatenate([graph_scalars(self.rel_emb, g, dt), t_enc], axis=-1)
+            t_enc = encode_time(jnp.asarray(t, dt), self.cfg)
+            edge = graph_scalars(self.rel_emb, g, dt)
             for layer in self.layers:
-                x = layer.apply(x, pos, nbr, extra)
+                x = layer.apply(x, pos, edge, t_enc)
             omega = self.w_rot.astype(dt) @ x[0, :, 1:4]
             v = self.w_trans.astype(dt) @ x[1, :, 1:4]
             qdot = x[N_POSE:, :, 0] @ self.w_joint.astype(dt) + self.b_joint.astype(dt)

@@ -10,6 +10,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from .._gripper_spec import GripperSpec
+from . import _init as init
 from ._config import FlowNetConfig
 from ._flow_head import FlowHead
 from ._gripper_graph import GripperGraph
@@ -49,7 +50,7 @@ class FlowNet(eqx.Module):
         if len(set(names)) != len(names):
             raise ValueError(f"FlowNet: gripper names must be unique, got {names}")
         self.cfg = config
-        k1, k2, k3, k4 = jax.random.split(key, 4)
+        k1, k2, k3, k4 = init.split(key, 4)
         graphs = {g.name: GripperGraph.from_spec(g) for g in grippers}
         self.scene_encoder = SceneEncoder(config, key=k1)
         self.kinematics_encoder = KinematicsEncoder(config, graphs, key=k2)

@@ -1,4 +1,8 @@
-"""Fixed-size graphs in JAX (jit-able, static sizes): kNN, nearest assignment, farthest points."""
+"""Fixed-size graphs in JAX (jit-able, static sizes): kNN, nearest assignment, farthest points.
+
+They return indices only, so their inputs are ``stop_gradient``-ed: no derivative work is traced
+through the sorting and the sampling loop.
+"""
 
 from __future__ import annotations
 
@@ -18,7 +22,7 @@ def knn(queries: Float[Array, "q 3"], points: Float[Array, "n 3"], k: int, exclu
 
     With ``exclude_self`` (queries = points), a point is not its own neighbour (duplicates still are).
     """
-    d = sq_dists(queries, points)
+    d = sq_dists(jax.lax.stop_gradient(queries), jax.lax.stop_gradient(points))
     if exclude_self:
         d = jnp.where(jnp.eye(d.shape[0], d.shape[1], dtype=bool), jnp.inf, d)
     _, idx = jax.lax.top_k(-d, k)
@@ -27,6 +31,7 @@ def knn(queries: Float[Array, "q 3"], points: Float[Array, "n 3"], k: int, exclu
 
 def nearest(queries: Float[Array, "q 3"], points: Float[Array, "n 3"], chunk: int = 4096) -> Int[Array, " q"]:
     """Index of the nearest point of each query, in chunks of queries to bound memory."""
+    queries, points = jax.lax.stop_gradient(queries), jax.lax.stop_gradient(points)
     q = queries.shape[0]
     if q <= chunk:
         return jnp.argmin(sq_dists(queries, points), axis=-1)
@@ -42,6 +47,7 @@ def farthest_point_sampling(points: Float[Array, "n 3"], m: int) -> Int[Array, "
     Starts from the point farthest from the centroid, so the result does not depend on the order of
     the points and moves with rotations and translations of the cloud.
     """
+    points = jax.lax.stop_gradient(points)
     c = jnp.mean(points, axis=0)
     start = jnp.argmax(jnp.sum((points - c) ** 2, axis=-1))
 
@@ -49,9 +55,9 @@ def farthest_point_sampling(points: Float[Array, "n 3"], m: int) -> Int[Array, "
         idx, dmin = carry
         last = points[idx[i - 1]]
         dmin = jnp.minimum(dmin, jnp.sum((points - last) ** 2, axis=-1))
-        return idx.at[i].set(jnp.argmax(dmin)), dmin
+        return idx.at[i].set(jnp.argmax(dmin).astype(idx.dtype)), dmin
 
-    idx0 = jnp.zeros((m,), jnp.int32).at[0].set(start)
+    idx0 = jnp.zeros((m,), jnp.int32).at[0].set(start.astype(jnp.int32))
     dmin0 = jnp.full(points.shape[:1], jnp.inf, points.dtype)
     idx, _ = jax.lax.fori_loop(1, m, body, (idx0, dmin0))
     return idx

@@ -28,8 +28,8 @@ def dim(l_max: int) -> int:
 
 @functools.lru_cache(maxsize=None)
 def l_of_component(l_max: int) -> np.ndarray:
-    """(dim,) the ℓ of each component."""
-    return np.concatenate([np.full(2 * l + 1, l) for l in range(l_max + 1)])
+    """(dim,) the ℓ of each component (int32: cached index arrays must not change dtype with x64)."""
+    return np.concatenate([np.full(2 * l + 1, l, dtype=np.int32) for l in range(l_max + 1)])
 
 
 @functools.lru_cache(maxsize=None)
@@ -56,6 +56,18 @@ def unwrap(x: e3nn.IrrepsArray, l_max: int, owner: str, channels: int | None = N
 def per_l(w: Float[Array, "*b c l"], l_max: int) -> Float[Array, "*b c d"]:
     """Broadcast per-ℓ values to every component of that ℓ."""
     return w[..., l_of_component(l_max)]
+
+
+def with_scalars(x: Float[Array, "*b c d"], s: Float[Array, "*b c"]) -> Float[Array, "*b c d"]:
+    """``x`` with its ℓ=0 component replaced by ``s`` (a concatenation, not a scatter)."""
+    return jnp.concatenate([jnp.broadcast_to(s[..., None], x.shape[:-1] + (1,)).astype(x.dtype), x[..., 1:]], axis=-1)
+
+
+def add_scalars(x: Float[Array, "*b c d"], s: Float[Array, "*b c"]) -> Float[Array, "*b c d"]:
+    """``x`` + ``s`` on the ℓ=0 component only."""
+    e0 = np.zeros(x.shape[-1])
+    e0[0] = 1.0
+    return x + s[..., None] * jnp.asarray(e0, x.dtype)
 
 
 def dot_l(x: Float[Array, "*b c d"], y: Float[Array, "*b c d"], l_max: int) -> Float[Array, "*b c l"]:

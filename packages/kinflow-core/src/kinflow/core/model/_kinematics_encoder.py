@@ -17,13 +17,14 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from . import _init as init
 from ._config import FlowNetConfig
 from ._dir_mod import DirMod
 from ._encodings import encode_distance
 from ._gripper_graph import N_POSE, N_RELATIONS, GripperGraph
 from ._irreps import dot_l, per_l, safe_norm
 from ._linear import MLP
-from ._message import MessageLayer
+from ._token_attention import TokenLayer
 from ._wigner import rotate, wigner_d
 
 
@@ -35,16 +36,16 @@ class GripperEmbedding(eqx.Module):
     pose: Float[Array, "2 c d"]
 
     def __init__(self, n_dofs: int, channels: int, dim: int, *, key):
-        k1, k2, k3 = jax.random.split(key, 3)
-        self.joints = jax.random.normal(k1, (n_dofs, channels, dim))
-        self.anchor = jax.random.normal(k2, (channels, dim))
-        self.pose = jax.random.normal(k3, (N_POSE, channels, dim))
+        k1, k2, k3 = init.split(key, 3)
+        self.joints = init.normal(k1, (n_dofs, channels, dim))
+        self.anchor = init.normal(k2, (channels, dim))
+        self.pose = init.normal(k3, (N_POSE, channels, dim))
 
 
 def graph_scalars(rel_emb: Float[Array, "r e"], g: GripperGraph, dtype) -> Float[Array, "n n e1"]:
     """Edge scalars of the all-to-all token graph: relation embedding and tree distance."""
     hops = jnp.asarray(g.hops, dtype)[..., None] / 8.0
-    return jnp.concatenate([rel_emb.astype(dtype)[np.asarray(g.relation)], hops], axis=-1)
+    return jnp.concatenate([rel_emb.astype(dtype)[np.asarray(g.relation, np.int32)], hops], axis=-1)
 
 
 class KinematicsEncoder(eqx.Module):
@@ -61,17 +62,17 @@ class KinematicsEncoder(eqx.Module):
     def __init__(self, cfg: FlowNetConfig, graphs: dict[str, GripperGraph], *, key):
         self.cfg = cfg
         C, L1 = cfg.channels, cfg.l_max + 1
-        ke, kg, kd, kr, kl = jax.random.split(key, 5)
+        ke, kg, kd, kr, kl = init.split(key, 5)
         names = sorted(graphs)
         self.graphs = tuple(graphs[n] for n in names)
         self.embeddings = {
-            n: GripperEmbedding(graphs[n].n_dofs, C, cfg.dim, key=k) for n, k in zip(names, jax.random.split(ke, max(len(names), 1)))
+            n: GripperEmbedding(graphs[n].n_dofs, C, cfg.dim, key=k) for n, k in zip(names, init.split(ke, max(len(names), 1)))
         }
         self.gate = MLP(C * L1, C * L1, cfg.hidden, key=kg)
         self.dir_mod = DirMod(C * L1 + cfg.dist_dim, C, cfg.l_max, cfg.hidden, cfg.eps_dist, key=kd)
         n_rel = 8
-        self.rel_emb = jax.random.normal(kr, (N_RELATIONS, n_rel))
-        self.layers = [MessageLayer(cfg, C, n_extra=n_rel + 1, isotropic=True, key=k) for k in jax.random.split(kl, cfg.kin_layers)] if cfg.kin_layers else []
+        self.rel_emb = init.normal(kr, (N_RELATIONS, n_rel))
+        self.layers = [TokenLayer(cfg, n_rel + 1, key=k) for k in init.split(kl, cfg.kin_layers)] if cfg.kin_layers else []
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -102,7 +103,7 @@ class KinematicsEncoder(eqx.Module):
                 T = g.kin.dof_frames(lo + (q_norm + 1.0) * 0.5 * (hi - lo))
                 R, p = T[:, :3, :3], T[:, :3, 3] * cfg.position_scale
                 z = rotate(emb.joints.astype(dt), wigner_d(R, cfg.l_max))
-                par = np.asarray(g.parent) + 1  # 0 → the anchor
+                par = np.asarray(g.parent, np.int32) + 1  # 0 → the anchor
                 zp = jnp.concatenate([emb.anchor.astype(dt)[None], z])[par]
                 pp = jnp.concatenate([jnp.zeros((1, 3), dt), p])[par]
                 dims = jnp.asarray([2 * l + 1 for l in range(L1)], dt)
@@ -115,9 +116,7 @@ class KinematicsEncoder(eqx.Module):
                 positions.append(p)
             x = jnp.concatenate(tokens)
             pos = jnp.concatenate(positions)
-            n = g.n_tokens
-            nbr = jnp.broadcast_to(jnp.arange(n), (n, n))
-            extra = graph_scalars(self.rel_emb, g, dt)
+            edge = graph_scalars(self.rel_emb, g, dt)
             for layer in self.layers:
-                x = layer.apply(x, pos, nbr, extra)
+                x = layer.apply(x, pos, edge)
         return x, pos

@@ -5,10 +5,11 @@ from __future__ import annotations
 import e3nn_jax as e3nn
 import equinox as eqx
 import jax
-import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
-from ._irreps import linear_l, unwrap, wrap
+from . import _init as init
+from ._irreps import add_scalars, linear_l, unwrap, wrap
 
 
 class EquivLinear(eqx.Module):
@@ -22,14 +23,14 @@ class EquivLinear(eqx.Module):
 
     def __init__(self, c_in: int, c_out: int, l_max: int, *, bias: bool = True, key):
         self.l_max, self.c_in, self.c_out = l_max, c_in, c_out
-        self.weight = jax.random.normal(key, (l_max + 1, c_in, c_out)) / jnp.sqrt(c_in)
-        self.bias = jnp.zeros((c_out,)) if bias else jnp.zeros((0,))
+        self.weight = init.normal(key, (l_max + 1, c_in, c_out), 1 / np.sqrt(c_in))
+        self.bias = init.zeros((c_out,) if bias else (0,))
 
     def apply(self, x: Float[Array, "*b cin d"]) -> Float[Array, "*b cout d"]:
         """The same map on a raw array of this layout."""
         y = linear_l(self.weight.astype(x.dtype), x, self.l_max)
         if self.bias.shape[0]:
-            y = y.at[..., 0].add(self.bias.astype(x.dtype))
+            y = add_scalars(y, self.bias.astype(x.dtype))
         return y
 
     def __call__(self, x: e3nn.IrrepsArray) -> e3nn.IrrepsArray:
@@ -39,16 +40,22 @@ class EquivLinear(eqx.Module):
 class MLP(eqx.Module):
     """Scalar MLP with SiLU, for invariant inputs only (last axis = features)."""
 
-    layers: tuple[eqx.nn.Linear, ...]
+    weights: list  # per layer: (d_in, d_out)
+    biases: list  # per layer: (d_out,)
 
     def __init__(self, d_in: int, d_out: int, hidden: int, depth: int = 2, *, key):
         sizes = [d_in] + [hidden] * (depth - 1) + [d_out]
-        keys = jax.random.split(key, len(sizes) - 1)
-        self.layers = tuple(eqx.nn.Linear(a, b, key=k) for a, b, k in zip(sizes, sizes[1:], keys))
+        keys = init.split(key, len(sizes) - 1)
+        self.weights = [init.normal(k, (a, b), 1 / np.sqrt(a)) for a, b, k in zip(sizes, sizes[1:], keys)]
+        self.biases = [init.zeros((b,)) for b in sizes[1:]]
 
-    def __call__(self, x: Float[Array, "*b din"]) -> Float[Array, "*b dout"]:
-        for i, lin in enumerate(self.layers):
-            x = x @ lin.weight.T.astype(x.dtype) + lin.bias.astype(x.dtype)
-            if i < len(self.layers) - 1:
+    def __call__(self, x: Float[Array, "*b din"], hidden_bias: Float[Array, "*b h"] | None = None) -> Float[Array, "*b dout"]:
+        """``hidden_bias`` (broadcast) is added after the first layer: a cheap way to condition
+        many rows on one vector (e.g. every edge of a grasp on its time)."""
+        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            x = x @ w.astype(x.dtype) + b.astype(x.dtype)
+            if i == 0 and hidden_bias is not None:
+                x = x + hidden_bias
+            if i < len(self.weights) - 1:
                 x = jax.nn.silu(x)
         return x

@@ -6,9 +6,11 @@ import e3nn_jax as e3nn
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
-from ._irreps import norm2_l, per_l, unwrap, wrap
+from . import _init as init
+from ._irreps import add_scalars, norm2_l, per_l, unwrap, with_scalars, wrap
 from ._linear import MLP, EquivLinear
 
 
@@ -26,8 +28,8 @@ class EquivLayerNorm(eqx.Module):
 
     def __init__(self, channels: int, l_max: int, eps: float = 1e-6):
         self.l_max, self.channels, self.eps = l_max, channels, eps
-        self.scale = jnp.ones((channels, l_max + 1))
-        self.bias = jnp.zeros((channels,))
+        self.scale = init.ones((channels, l_max + 1))
+        self.bias = init.zeros((channels,))
 
     def apply(self, x: Float[Array, "*b c d"]) -> Float[Array, "*b c d"]:
         dt = x.dtype
@@ -37,10 +39,8 @@ class EquivLayerNorm(eqx.Module):
         dims = jnp.asarray([2 * l + 1 for l in range(self.l_max + 1)], dt)
         ms = jnp.mean(norm2_l(x, self.l_max), axis=-2, keepdims=True) / dims  # (*b, 1, l)
         y = x / per_l(jnp.sqrt(ms + self.eps), self.l_max)
-        y = y.at[..., 0].set(x0)
-        return y * per_l(self.scale.astype(dt), self.l_max) + jnp.pad(
-            self.bias.astype(dt)[:, None], ((0, 0), (0, x.shape[-1] - 1))
-        )
+        y = with_scalars(y, x0) * per_l(self.scale.astype(dt), self.l_max)
+        return add_scalars(y, self.bias.astype(dt))
 
     def __call__(self, x: e3nn.IrrepsArray) -> e3nn.IrrepsArray:
         return wrap(self.apply(unwrap(x, self.l_max, "EquivLayerNorm", self.channels)), self.l_max)
@@ -56,8 +56,8 @@ class Gate(eqx.Module):
 
     def __init__(self, channels: int, l_max: int, *, key):
         self.l_max, self.channels = l_max, channels
-        self.weight = jax.random.normal(key, (channels, channels * l_max)) / jnp.sqrt(channels)
-        self.bias = jnp.zeros((channels * l_max,))
+        self.weight = init.normal(key, (channels, channels * l_max), 1 / np.sqrt(channels))
+        self.bias = init.zeros((channels * l_max,))
 
     def apply(self, x: Float[Array, "*b c d"]) -> Float[Array, "*b c d"]:
         dt = x.dtype
@@ -65,7 +65,7 @@ class Gate(eqx.Module):
         g = jax.nn.sigmoid(s @ self.weight.astype(dt) + self.bias.astype(dt))
         g = jnp.swapaxes(g.reshape(s.shape[:-1] + (self.l_max, self.channels)), -1, -2)  # (*b, c, l_max)
         factor = jnp.concatenate([jnp.ones_like(s)[..., None], g], axis=-1)
-        return (x * per_l(factor, self.l_max)).at[..., 0].set(jax.nn.silu(s))
+        return with_scalars(x * per_l(factor, self.l_max), jax.nn.silu(s))
 
     def __call__(self, x: e3nn.IrrepsArray) -> e3nn.IrrepsArray:
         return wrap(self.apply(unwrap(x, self.l_max, "Gate", self.channels)), self.l_max)
@@ -87,7 +87,7 @@ class EquivFiLM(eqx.Module):
         p = self.mlp(cond).reshape(cond.shape[:-1] + (self.channels, self.l_max + 2))
         gamma, beta = p[..., : self.l_max + 1], p[..., self.l_max + 1]
         y = x * (1.0 + per_l(gamma, self.l_max))
-        return y.at[..., 0].add(beta)
+        return add_scalars(y, beta)
 
     def __call__(self, x: e3nn.IrrepsArray, cond: Float[Array, "*b n"]) -> e3nn.IrrepsArray:
         return wrap(self.apply(unwrap(x, self.l_max, "EquivFiLM", self.channels), cond), self.l_max)
@@ -101,7 +101,7 @@ class FeedForward(eqx.Module):
     lin2: EquivLinear
 
     def __init__(self, channels: int, hidden: int, l_max: int, *, key):
-        k1, k2, k3 = jax.random.split(key, 3)
+        k1, k2, k3 = init.split(key, 3)
         self.lin1 = EquivLinear(channels, hidden, l_max, key=k1)
         self.gate = Gate(hidden, l_max, key=k2)
         self.lin2 = EquivLinear(hidden, channels, l_max, key=k3)

@@ -8,6 +8,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float, Int
 
+from . import _init as init
 from ._attention import attend_segments
 from ._config import FlowNetConfig
 from ._dir_mod import DirMod
@@ -22,11 +23,13 @@ from ._norm import EquivLayerNorm, FeedForward
 class SceneFeatures(eqx.Module):
     """What the gripper queries read: stage-0 nodes with their multi-scale features.
 
-    Positions are in network units (scene frame × ``position_scale``); ``features`` holds one
+    Positions are in network units (scene frame × ``position_scale``) relative to ``center``, the
+    scaled centroid of the cloud (keeps float32 coordinates small); ``features`` holds one
     projection of the concatenated stage features per read-out block.
     """
 
-    points: Float[Array, "n0 3"]  # stage-0 node positions, scene frame, network units
+    points: Float[Array, "n0 3"]  # stage-0 node positions − center, scene frame, network units
+    center: Float[Array, " 3"]  # centroid of the cloud, scene frame, network units
     features: e3nn.IrrepsArray  # (readout_blocks, n0, field_channels, dim)
 
 
@@ -39,13 +42,17 @@ class PointEmbed(eqx.Module):
     logits: MLP
 
     def __init__(self, cfg: FlowNetConfig, *, key):
-        k1, k2 = jax.random.split(key)
+        k1, k2 = init.split(key)
         self.cfg = cfg
         self.dir_mod = DirMod(cfg.dist_dim, cfg.stage_channels[0], cfg.l_max, cfg.hidden, cfg.eps_dist, key=k1)
         self.logits = MLP(cfg.dist_dim, cfg.heads, cfg.hidden, key=k2)
 
-    def apply(self, raw: Float[Array, "n 3"], nodes: Float[Array, "m 3"], cell: Int[Array, " n"]) -> Float[Array, "m c d"]:
-        r = raw - nodes[cell]
+    def apply(self, raw: Float[Array, "n 3"], pick: Int[Array, " m"], cell: Int[Array, " n"]) -> Float[Array, "m c d"]:
+        """``pick``: the raw points that are the nodes; ``cell``: the node of every raw point."""
+        nodes = raw[pick]
+        # a node's own point is an exact zero vector (XLA may not keep raw - raw[pick] exactly 0)
+        own = jnp.zeros(raw.shape[:1], bool).at[pick].set(True)
+        r = jnp.where(own[:, None], 0.0, raw - nodes[cell])
         enc = encode_distance(safe_norm(r)[0], self.cfg)
         return attend_segments(self.logits(enc), self.dir_mod.apply(r, enc), cell, nodes.shape[0])
 
@@ -61,7 +68,7 @@ class PoolLayer(eqx.Module):
     ffn: FeedForward
 
     def __init__(self, cfg: FlowNetConfig, c_prev: int, c_new: int, *, key):
-        k1, k2, k3 = jax.random.split(key, 3)
+        k1, k2, k3 = init.split(key, 3)
         self.ln = EquivLayerNorm(c_prev, cfg.l_max)
         self.edge = EdgeAttention(cfg, c_prev, c_prev, c_new, key=k1)
         self.skip = EquivLinear(c_prev, c_new, cfg.l_max, key=k2)
@@ -71,6 +78,7 @@ class PoolLayer(eqx.Module):
     def apply(self, f_prev, p_prev, pick: Int[Array, " m"], nbr: Int[Array, "m k"]) -> Float[Array, "m c d"]:
         h = self.ln.apply(f_prev)
         r = p_prev[nbr] - p_prev[pick][:, None, :]
+        r = jnp.where((nbr == pick[:, None])[..., None], 0.0, r)  # its own previous node: exactly 0
         x = self.skip.apply(f_prev[pick]) + self.edge.apply(h[pick], h[nbr], r)
         return x + self.ffn.apply(self.ln2.apply(x))
 
@@ -86,15 +94,15 @@ class SceneEncoder(eqx.Module):
 
     def __init__(self, cfg: FlowNetConfig, *, key):
         self.cfg = cfg
-        ke, kp, ks, kr = jax.random.split(key, 4)
+        ke, kp, ks, kr = init.split(key, 4)
         self.embed = PointEmbed(cfg, key=ke)
         ch = cfg.stage_channels
-        self.pools = [PoolLayer(cfg, a, b, key=k) for a, b, k in zip(ch, ch[1:], jax.random.split(kp, max(len(ch) - 1, 1)))]
+        self.pools = [PoolLayer(cfg, a, b, key=k) for a, b, k in zip(ch, ch[1:], init.split(kp, max(len(ch) - 1, 1)))]
         self.stages = [
-            [MessageLayer(cfg, c, key=k) for k in jax.random.split(kk, n)] if n else []
-            for c, n, kk in zip(ch, cfg.stage_layers, jax.random.split(ks, len(ch)))
+            [MessageLayer(cfg, c, key=k) for k in init.split(kk, n)] if n else []
+            for c, n, kk in zip(ch, cfg.stage_layers, init.split(ks, len(ch)))
         ]
-        self.proj = [EquivLinear(sum(ch), cfg.field_channels, cfg.l_max, key=k) for k in jax.random.split(kr, cfg.readout_blocks)]
+        self.proj = [EquivLinear(sum(ch), cfg.field_channels, cfg.l_max, key=k) for k in init.split(kr, cfg.readout_blocks)]
 
     def __call__(self, points: Float[Array, "n 3"]) -> SceneFeatures:
         cfg = self.cfg
@@ -103,9 +111,11 @@ class SceneEncoder(eqx.Module):
         if not jnp.issubdtype(points.dtype, jnp.floating):
             points = points.astype(jnp.float32)
         with jax.named_scope("scene_encoder"):
-            raw = points * cfg.position_scale
-            p = raw[farthest_point_sampling(raw, cfg.stage_points[0])]
-            f = self.embed.apply(raw, p, nearest(raw, p))
+            center = jnp.mean(points, axis=0) * cfg.position_scale
+            raw = points * cfg.position_scale - center
+            pick = farthest_point_sampling(raw, cfg.stage_points[0])
+            p = raw[pick]
+            f = self.embed.apply(raw, pick, nearest(raw, p))
             pos, feats, parents = [p], [], []
             for k, layers in enumerate(self.stages):
                 if k > 0:
@@ -127,4 +137,4 @@ class SceneEncoder(eqx.Module):
                 gathered.append(feats[k + 1][chain])
             ms = jnp.concatenate(gathered, axis=-2)
             out = jnp.stack([pr.apply(ms) for pr in self.proj])
-        return SceneFeatures(points=pos[0], features=wrap(out, cfg.l_max))
+        return SceneFeatures(points=pos[0], center=center, features=wrap(out, cfg.l_max))

@@ -19,8 +19,9 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from . import _init as init
 from ._irreps import envelope, per_l, safe_norm, unwrap, wrap
-from ._wigner import edge_frame, rotate, wigner_d
+from ._wigner import edge_frame, wigner_d
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,7 +30,7 @@ class _M:
     minus: tuple[np.ndarray, ...]  # per m = 1..m_max: components (ℓ, -m), ℓ = m..l_max
     plus: tuple[np.ndarray, ...]  # … and (ℓ, +m)
     sign: np.ndarray  # (dim,) ±1 so that every (−m, +m) pair turns the same way about ŷ
-    gather: np.ndarray  # (dim,) position of each component in the concatenated m-blocks (n_kept = zero)
+    order: np.ndarray  # (n_kept,) the "m-ordered" layout: zero, then per m its minus then plus comps
 
 
 @functools.lru_cache(maxsize=None)
@@ -47,37 +48,48 @@ def so2_index(l_max: int, m_max: int) -> _M:
             sin_m = Ds[l][l - m, l + m]  # ≈ ±sin(0.1 m)
             assert abs(abs(sin_m) - np.sin(0.1 * m)) < 1e-5, "so2_index: unexpected Wigner-D layout"
             sign[o + l + m] = np.sign(sin_m)
-    zero = np.array([l * l + l for l in range(l_max + 1)])
-    minus = tuple(np.array([l * l + l - m for l in range(m, l_max + 1)]) for m in range(1, m_max + 1))
-    plus = tuple(np.array([l * l + l + m for l in range(m, l_max + 1)]) for m in range(1, m_max + 1))
-    order = np.concatenate([zero, *[np.concatenate([a, b]) for a, b in zip(minus, plus)]])
-    gather = np.full((l_max + 1) ** 2, len(order))
-    gather[order] = np.arange(len(order))
-    return _M(zero, minus, plus, sign, gather)
+    i32 = np.int32  # cached index arrays: a fixed dtype, whatever jax_enable_x64 says
+    zero = np.array([l * l + l for l in range(l_max + 1)], i32)
+    minus = tuple(np.array([l * l + l - m for l in range(m, l_max + 1)], i32) for m in range(1, m_max + 1))
+    plus = tuple(np.array([l * l + l + m for l in range(m, l_max + 1)], i32) for m in range(1, m_max + 1))
+    order = np.concatenate([zero, *[np.concatenate([a, b]) for a, b in zip(minus, plus)]]).astype(i32)
+    return _M(zero, minus, plus, sign, order)
+
+
+def edge_rotation(r: Float[Array, "*b 3"], l_max: int, m_max: int) -> Float[Array, "*b k d"]:
+    """Rows of D(R_edge) (block-diagonal, sign-adjusted) in the m-ordered layout: x_m = M x, and
+    Mᵀ y_m rotates back. Components with |m| > m_max are left out (k = n_kept)."""
+    ix = so2_index(l_max, m_max)
+    Ds = wigner_d(edge_frame(r), l_max)
+    d = (l_max + 1) ** 2
+    rows = [jnp.pad(D, [(0, 0)] * (D.ndim - 1) + [(l * l, d - (l + 1) ** 2)]) for l, D in enumerate(Ds)]
+    full = jnp.concatenate(rows, axis=-2)  # (*b, d, d) block diagonal
+    return full[..., ix.order, :] * jnp.asarray(ix.sign[ix.order], r.dtype)[:, None]
+
+
+def _complex_block(w_re: Float[Array, "i o"], w_im: Float[Array, "i o"], c_in: int, c_out: int, n: int):
+    """One real matrix acting on [minus | plus] per channel as the complex map w_re + i w_im."""
+    a = w_re.reshape(c_in, n, c_out, n)
+    b = w_im.reshape(c_in, n, c_out, n)
+    W = jnp.stack([jnp.stack([a, b], axis=3), jnp.stack([-b, a], axis=3)], axis=1)  # (ci, s_in, n, co, s_out, n)
+    return W.reshape(c_in * 2 * n, c_out * 2 * n)
 
 
 def so2_linear(
-    x: Float[Array, "*b cin d"], w0: Float[Array, "i o"], w_re: list, w_im: list, l_max: int, m_max: int, c_out: int
-) -> Float[Array, "*b cout d"]:
-    """Functional core: the m-wise maps on features already in the edge frame."""
-    ix = so2_index(l_max, m_max)
-    lead = x.shape[:-1]
-
-    def flat(idx):
-        return x[..., idx].reshape(x.shape[:-2] + (-1,))
-
-    def unflat(y, n):
-        return y.reshape(lead[:-1] + (c_out, n))
-
-    blocks = [unflat(flat(ix.zero) @ w0, len(ix.zero))]
-    for mi, (a_idx, b_idx) in enumerate(zip(ix.minus, ix.plus)):
-        a, b = flat(a_idx), flat(b_idx)
-        wr, wi = w_re[mi], w_im[mi]
-        n = len(a_idx)
-        blocks.append(unflat(a @ wr - b @ wi, n))
-        blocks.append(unflat(b @ wr + a @ wi, n))
-    y = jnp.concatenate(blocks + [jnp.zeros(lead[:-1] + (c_out, 1), x.dtype)], axis=-1)
-    return y[..., ix.gather]
+    x: Float[Array, "*b cin k"], w0: Float[Array, "i o"], w_re: list, w_im: list, l_max: int, m_max: int, c_out: int
+) -> Float[Array, "*b cout k"]:
+    """Functional core: the m-wise maps on features in the edge frame and the m-ordered layout."""
+    c_in = x.shape[-2]
+    lead = x.shape[:-2]
+    n0 = l_max + 1
+    out = [(x[..., :n0].reshape(lead + (-1,)) @ w0).reshape(lead + (c_out, n0))]
+    o = n0
+    for mi in range(m_max):
+        n = l_max - mi  # ℓ = m..l_max
+        blk = x[..., o : o + 2 * n].reshape(lead + (-1,))
+        out.append((blk @ _complex_block(w_re[mi], w_im[mi], c_in, c_out, n)).reshape(lead + (c_out, 2 * n)))
+        o += 2 * n
+    return jnp.concatenate(out, axis=-1)
 
 
 class SO2Conv(eqx.Module):
@@ -100,33 +112,31 @@ class SO2Conv(eqx.Module):
     w_re: list  # per m ≥ 1: ((l_max−m+1)·C_in, (l_max−m+1)·C_out)
     w_im: list
 
-    def __init__(self, c_in: int, c_out: int, l_max: int, m_max: int, eps: float = 1e-4, *, key):
+    def __init__(self, c_in: int, c_out: int, l_max: int, m_max: int, eps: float = 1e-3, *, key):
         self.l_max, self.m_max, self.c_in, self.c_out, self.eps = l_max, m_max, c_in, c_out, eps
-        keys = jax.random.split(key, 2 * m_max + 1)
+        keys = init.split(key, 2 * m_max + 1)
         n0 = l_max + 1
-        self.w0 = jax.random.normal(keys[0], (n0 * c_in, n0 * c_out)) / np.sqrt(n0 * c_in)
+        self.w0 = init.normal(keys[0], (n0 * c_in, n0 * c_out), 1 / np.sqrt(n0 * c_in))
         self.w_re, self.w_im = [], []
         for m in range(1, m_max + 1):
             n = l_max - m + 1
             scale = 1.0 / np.sqrt(2 * n * c_in)
-            self.w_re.append(jax.random.normal(keys[2 * m - 1], (n * c_in, n * c_out)) * scale)
-            self.w_im.append(jax.random.normal(keys[2 * m], (n * c_in, n * c_out)) * scale)
+            self.w_re.append(init.normal(keys[2 * m - 1], (n * c_in, n * c_out), scale))
+            self.w_im.append(init.normal(keys[2 * m], (n * c_in, n * c_out), scale))
 
     def apply(self, x: Float[Array, "*b cin d"], r: Float[Array, "*b 3"], gate=None) -> Float[Array, "*b cout d"]:
         dt = x.dtype
-        ix = so2_index(self.l_max, self.m_max)
         d, _ = safe_norm(r)
-        Ds = wigner_d(edge_frame(r), self.l_max)
-        sign = jnp.asarray(ix.sign, dt)
-        xe = rotate(x, Ds) * sign
+        M = edge_rotation(r, self.l_max, self.m_max)  # (*b, k, dim)
         if gate is not None:
-            xe = xe * per_l(gate, self.l_max)
+            x = x * per_l(gate, self.l_max)  # per (channel, ℓ): commutes with the rotation
+        xe = jnp.einsum("...kj,...cj->...ck", M, x)
         ye = so2_linear(
             xe, self.w0.astype(dt), [w.astype(dt) for w in self.w_re], [w.astype(dt) for w in self.w_im],
             self.l_max, self.m_max, self.c_out,
         )
-        y = rotate(ye * sign, Ds, transpose=True)
-        return y * envelope(d, self.eps)[..., None, None]
+        y = jnp.einsum("...kj,...ck->...cj", M * envelope(d, self.eps)[..., None, None], ye)
+        return y
 
     def __call__(self, x: e3nn.IrrepsArray, r: Float[Array, "*b 3"], gate=None) -> e3nn.IrrepsArray:
         return wrap(self.apply(unwrap(x, self.l_max, "SO2Conv", self.c_in), r, gate), self.l_max)

@@ -14,10 +14,12 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
+from . import _init as init
 from ._config import FlowNetConfig
 from ._encodings import encode_time
 from ._graph import knn
 from ._irreps import unwrap
+from ._linear import EquivLinear
 from ._message import EdgeAttention
 from ._norm import EquivFiLM, EquivLayerNorm, FeedForward
 from ._scene_encoder import SceneFeatures
@@ -26,22 +28,26 @@ from ._wigner import rotate, wigner_d
 
 
 class FieldBlock(eqx.Module):
+    """One read-out: x += Lin(ctx) + FCTP(LN x, ctx), ctx = attention over the query's k scene edges."""
+
     film: EquivFiLM
     ln_q: EquivLayerNorm
     edge: EdgeAttention
     ln_ctx: EquivLayerNorm
+    proj: EquivLinear
     fctp: FCTP
     ln2: EquivLayerNorm
     ffn: FeedForward
 
     def __init__(self, cfg: FlowNetConfig, *, key):
         C, Cf, L = cfg.channels, cfg.field_channels, cfg.l_max
-        k1, k2, k3, k4 = jax.random.split(key, 4)
+        k1, k2, k3, k4, k5 = init.split(key, 5)
         self.film = EquivFiLM(Cf, L, cfg.time_dim, cfg.hidden, key=k1)
         self.ln_q = EquivLayerNorm(C, L)
-        self.edge = EdgeAttention(cfg, C, Cf, C, n_extra=cfg.time_dim, key=k2)
-        self.ln_ctx = EquivLayerNorm(C, L)
-        self.fctp = FCTP(C, C, C, cfg.tp_channels, L, key=k3)
+        self.edge = EdgeAttention(cfg, C, Cf, Cf, n_cond=cfg.time_dim, key=k2)
+        self.ln_ctx = EquivLayerNorm(Cf, L)
+        self.proj = EquivLinear(Cf, C, L, key=k5)
+        self.fctp = FCTP(C, Cf, C, cfg.tp_channels, L, key=k3)
         self.ln2 = EquivLayerNorm(C, L)
         self.ffn = FeedForward(C, C, L, key=k4)
 
@@ -49,8 +55,8 @@ class FieldBlock(eqx.Module):
         """x (n, C, d) queries; scene_f (n, k, Cf, d) gathered scene features; r (n, k, 3) query → node."""
         s = self.film.apply(scene_f, t_enc)
         h = self.ln_q.apply(x)
-        ctx = self.edge.apply(h, s, r, t_enc)
-        x = x + self.fctp.apply(h, self.ln_ctx.apply(ctx))
+        ctx = self.ln_ctx.apply(self.edge.apply(h, s, r, t_enc))
+        x = x + self.proj.apply(ctx) + self.fctp.apply(h, ctx)
         return x + self.ffn.apply(self.ln2.apply(x))
 
 
@@ -60,7 +66,7 @@ class TensorField(eqx.Module):
 
     def __init__(self, cfg: FlowNetConfig, *, key):
         self.cfg = cfg
-        self.blocks = [FieldBlock(cfg, key=k) for k in jax.random.split(key, cfg.readout_blocks)]
+        self.blocks = [FieldBlock(cfg, key=k) for k in init.split(key, cfg.readout_blocks)]
 
     def __call__(
         self,
@@ -78,9 +84,9 @@ class TensorField(eqx.Module):
             feats = unwrap(scene.features, cfg.l_max, "TensorField", cfg.field_channels)
             Ds = wigner_d(R_scene_base, cfg.l_max)
             xs = rotate(x, Ds)
-            ps = pos @ R_scene_base.T + t_scene_base
-            nbr = knn(ps, scene.points, cfg.query_knn)
-            r = scene.points[nbr] - ps[:, None, :]
+            ps = pos @ R_scene_base.T + (t_scene_base - scene.center.astype(x.dtype))
+            nbr = knn(ps, scene.points.astype(x.dtype), cfg.query_knn)
+            r = scene.points[nbr].astype(x.dtype) - ps[:, None, :]
             t_enc = encode_time(jnp.asarray(t, x.dtype), cfg)
             for b, block in enumerate(self.blocks):
                 xs = block.apply(xs, feats[b][nbr].astype(x.dtype), r, t_enc)

@@ -1,7 +1,14 @@
 """Fully connected tensor product: e3nn's tensor product of two linearly mixed inputs, then a
-linear map over all paths and channels (applied per query only, so its cost stays small)."""
+linear map over all paths and channels (applied per query only, so its cost stays small).
+
+The coupling is ``e3nn.tensor_product`` exactly, evaluated once on basis vectors into a dense
+(dim, dim, paths) coefficient tensor (it is bilinear), so the traced graph is one einsum instead
+of one small op per path.
+"""
 
 from __future__ import annotations
+
+import functools
 
 import e3nn_jax as e3nn
 import equinox as eqx
@@ -10,8 +17,35 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from . import _init as init
 from ._irreps import irreps, unwrap, wrap
 from ._linear import EquivLinear
+
+
+@functools.lru_cache(maxsize=None)
+def coupling(l_max: int) -> tuple[np.ndarray, e3nn.Irreps]:
+    """Dense coefficients C (dim, dim, n) with e3nn.tensor_product(x, y) = Σ_ij x_i y_j C_ij·, and the
+    (regrouped) output irreps, e.g. ``3x0e+6x1e+6x2e`` for l_max = 2."""
+    with jax.ensure_compile_time_eval():
+        ir = irreps(l_max)
+        eye = np.eye(ir.dim)
+        x = e3nn.IrrepsArray(ir, jnp.asarray(eye[:, None, :]))
+        y = e3nn.IrrepsArray(ir, jnp.asarray(eye[None, :, :]))
+        tp = e3nn.tensor_product(x, y, filter_ir_out=ir).regroup()
+        return np.asarray(tp.array, np.float64), tp.irreps
+
+
+def tensor_product(a: Float[Array, "*b c d"], b: Float[Array, "*b c d"], l_max: int) -> list[Float[Array, "*b _ _"]]:
+    """Channel-wise e3nn tensor product → per output ℓ an array (*b, c · paths_ℓ, 2ℓ+1)."""
+    C, out_irreps = coupling(l_max)
+    tp = jnp.einsum("...ci,...cj,ijk->...ck", a, b, jnp.asarray(C, a.dtype))
+    out, o = [], 0
+    for mul, ir in out_irreps:
+        n = mul * ir.dim
+        chunk = tp[..., o : o + n].reshape(tp.shape[:-1] + (mul, ir.dim))
+        out.append(chunk.reshape(tp.shape[:-2] + (-1, ir.dim)))
+        o += n
+    return out
 
 
 def _paths(l_max: int) -> list[int]:
@@ -37,22 +71,19 @@ class FCTP(eqx.Module):
 
     def __init__(self, c_x: int, c_y: int, c_out: int, tp_channels: int, l_max: int, *, key):
         self.l_max, self.c_x, self.c_y, self.c_out = l_max, c_x, c_y, c_out
-        kx, ky, kw = jax.random.split(key, 3)
+        kx, ky, kw = init.split(key, 3)
         self.lin_x = EquivLinear(c_x, tp_channels, l_max, key=kx)
         self.lin_y = EquivLinear(c_y, tp_channels, l_max, key=ky)
-        ks = jax.random.split(kw, l_max + 1)
+        ks = init.split(kw, l_max + 1)
         self.weights = [
-            jax.random.normal(k, (tp_channels * p, c_out)) / np.sqrt(tp_channels * p) for k, p in zip(ks, _paths(l_max))
+            init.normal(k, (tp_channels * p, c_out), 1 / np.sqrt(tp_channels * p)) for k, p in zip(ks, _paths(l_max))
         ]
 
     def apply(self, x: Float[Array, "*b cx d"], y: Float[Array, "*b cy d"]) -> Float[Array, "*b co d"]:
-        a = wrap(self.lin_x.apply(x), self.l_max)
-        b = wrap(self.lin_y.apply(y), self.l_max)
-        tp = e3nn.tensor_product(a, b, filter_ir_out=irreps(self.l_max)).regroup()
+        paths = tensor_product(self.lin_x.apply(x), self.lin_y.apply(y), self.l_max)
         out = []
-        for (mul, ir), chunk, w in zip(tp.irreps, tp.chunks, self.weights):
-            assert ir.l == len(out) and mul * a.shape[-2] == w.shape[0], "FCTP: unexpected path layout"
-            c = chunk.reshape(chunk.shape[:-3] + (-1, 2 * ir.l + 1))  # (*b, tp_channels·paths, 2ℓ+1)
+        for c, w in zip(paths, self.weights):  # c: (*b, tp_channels · paths_ℓ, 2ℓ+1)
+            assert c.shape[-2] == w.shape[0], "FCTP: unexpected path layout"
             out.append(jnp.einsum("...pi,po->...oi", c, w.astype(c.dtype)))
         return jnp.concatenate(out, axis=-1)
 

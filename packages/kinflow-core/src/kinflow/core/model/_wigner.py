@@ -50,8 +50,8 @@ def edge_frame(r: Float[Array, "*b 3"]) -> Float[Array, "*b 3 3"]:
     edges by an envelope that vanishes there.
     """
     _, u = safe_norm(r)
-    ex = jnp.zeros_like(u).at[..., 0].set(1.0)
-    ez = jnp.zeros_like(u).at[..., 2].set(1.0)
+    ex = jnp.asarray([1.0, 0.0, 0.0], u.dtype)
+    ez = jnp.asarray([0.0, 0.0, 1.0], u.dtype)
     helper = jnp.where((jnp.abs(u[..., 0]) < 0.7)[..., None], ex, ez)
     e1 = helper - jnp.sum(helper * u, -1, keepdims=True) * u
     _, e1 = safe_norm(e1)
