@@ -49,7 +49,7 @@ def pk_rates(spec, batch: int, compiled_cache: dict) -> tuple[float, float | Non
 
     with torch.no_grad():
         eager = batch / median_time(lambda: run(th))
-        key = spec.name
+        key = (spec.name, batch)
         if key not in compiled_cache:
             compiled_cache[key] = torch.compile(run, dynamic=False)
         try:
