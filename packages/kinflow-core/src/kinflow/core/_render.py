@@ -58,6 +58,19 @@ def draw_gripper(ax, spec, q, T_world_base=None, color=(0.55, 0.62, 0.75), alpha
     return allp
 
 
+def save_figure(fig, path: str | Path, dpi: int = 120) -> Path:
+    """Write a matplotlib figure as PNG atomically (temp + rename) and close it."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".partial.png")
+    fig.savefig(tmp, dpi=dpi)
+    plt.close(fig)
+    tmp.replace(path)
+    return path
+
+
 def config_for(spec, config: str, seed: int = 0) -> np.ndarray:
     """DoF vector for ``open`` / ``closed`` / ``random`` / ``zero``."""
     if config == "open":
@@ -90,10 +103,4 @@ def render_gripper(spec, q, path: str | Path, title: str | None = None, dpi: int
         ax.tick_params(labelsize=6)
     fig.suptitle(title or f"{spec.name} ({spec.n_dofs} DoF)")
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".partial.png")
-    fig.savefig(tmp, dpi=dpi)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return save_figure(fig, path, dpi)

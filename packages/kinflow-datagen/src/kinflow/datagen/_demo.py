@@ -52,11 +52,9 @@ def _loss_png(log_path: Path, out: Path) -> Path | None:
     ax.set_ylabel("flow-matching loss")
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    tmp = out.with_name(out.name + ".partial.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(out)
-    return out
+    from kinflow.core._render import save_figure
+
+    return save_figure(fig, out, 110)
 
 
 def run_demo(out: Path, cfg: DemoConfig, console) -> dict:

@@ -15,7 +15,7 @@ def render_dataset_grasps(ds, scene_id: str, gripper: str, out: str | Path, *, n
     import matplotlib.pyplot as plt
 
     from kinflow.core import registry
-    from kinflow.core._render import _axes_equal, draw_gripper
+    from kinflow.core._render import _axes_equal, draw_gripper, save_figure
 
     from kinflow.core._dataset import DatasetError
 
@@ -41,10 +41,4 @@ def render_dataset_grasps(ds, scene_id: str, gripper: str, out: str | Path, *, n
         ax.tick_params(labelsize=6)
     fig.suptitle(f"{scene_id} — {gripper}: {len(pick)} of {len(held)} held grasps")
     fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".partial.png")
-    fig.savefig(tmp, dpi=dpi)
-    plt.close(fig)
-    tmp.replace(out)
-    return out
+    return save_figure(fig, out, dpi)

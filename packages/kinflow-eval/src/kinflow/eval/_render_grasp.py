@@ -64,7 +64,7 @@ def render_grasps(scene, spec, grasps, indices, path: str | Path, *, labels=None
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
-    from kinflow.core._render import _axes_equal, draw_gripper
+    from kinflow.core._render import _axes_equal, draw_gripper, save_figure
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     from ._scene_mjcf import scene_model
@@ -99,10 +99,4 @@ def render_grasps(scene, spec, grasps, indices, path: str | Path, *, labels=None
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".partial.png")
-    fig.savefig(tmp, dpi=dpi)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return save_figure(fig, path, dpi)
