@@ -53,6 +53,16 @@ class GripperKinematics:
     _dof_link: tuple[int, ...]  # link index of each DoF joint's child
 
     @property
+    def _frame_level(self) -> dict[int, tuple[int, int]]:
+        """Frame id → (level of the frame stack, index within it); level 0 is the base."""
+        out, f = {0: (0, 0)}, 1
+        for li, lv in enumerate(self._levels):
+            for k in range(len(lv.joint)):
+                out[f] = (li + 1, k)
+                f += 1
+        return out
+
+    @property
     def n_links(self) -> int:
         return len(self.link_names)
 
@@ -84,13 +94,30 @@ class GripperKinematics:
         dt = q.dtype
         batch = q.shape[:-1]
         qj = self.joint_values(q)
+        # frames live per level; a gather reads only the levels it needs (no growing concatenation)
         Rs = [jnp.broadcast_to(jnp.eye(3, dtype=dt), batch + (1, 3, 3))]
         ts = [jnp.zeros(batch + (1, 3), dt)]
+        where = self._frame_level  # frame id → (level, index in level)
+
+        def gather(ids):
+            lv_idx = {}
+            for k, f in enumerate(ids):
+                lv_idx.setdefault(where[f][0], []).append((k, where[f][1]))
+            if len(lv_idx) == 1:
+                (lvl, items), = lv_idx.items()
+                sel = np.array([i for _, i in items])
+                return Rs[lvl][..., sel, :, :], ts[lvl][..., sel, :]
+            parts_R, parts_t, order = [], [], []
+            for lvl, items in sorted(lv_idx.items()):
+                sel = np.array([i for _, i in items])
+                parts_R.append(Rs[lvl][..., sel, :, :])
+                parts_t.append(ts[lvl][..., sel, :])
+                order += [k for k, _ in items]
+            inv = np.argsort(np.array(order))
+            return jnp.concatenate(parts_R, axis=-3)[..., inv, :, :], jnp.concatenate(parts_t, axis=-2)[..., inv, :]
+
         for lv in self._levels:
-            R_all = jnp.concatenate(Rs, axis=-3) if len(Rs) > 1 else Rs[0]
-            t_all = jnp.concatenate(ts, axis=-2) if len(ts) > 1 else ts[0]
-            anchor = np.asarray(lv.anchor)
-            R_a, t_a = R_all[..., anchor, :, :], t_all[..., anchor, :]
+            R_a, t_a = gather(lv.anchor)
             v = qj[..., np.asarray(lv.joint)]
             rev = lv.revolute.astype(dt)
             axis = lv.axis.astype(dt)
@@ -102,10 +129,7 @@ class GripperKinematics:
             )
             Rs.append(R)
             ts.append(t)
-        R_all = jnp.concatenate(Rs, axis=-3) if len(Rs) > 1 else Rs[0]
-        t_all = jnp.concatenate(ts, axis=-2) if len(ts) > 1 else ts[0]
-        anchor = np.asarray(self._link_anchor)
-        R_a, t_a = R_all[..., anchor, :, :], t_all[..., anchor, :]
+        R_a, t_a = gather(self._link_anchor)
         R_link = jnp.einsum("...nij,njk->...nik", R_a, self._link_R.astype(dt))
         t_link = t_a + jnp.einsum("...nij,nj->...ni", R_a, self._link_t.astype(dt))
         return R_link, t_link
