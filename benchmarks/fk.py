@@ -44,8 +44,9 @@ def pk_rates(spec, batch: int, compiled_cache: dict) -> tuple[float, float | Non
     th = torch.tensor(qj[:, [col[n] for n in names]], dtype=torch.float32)
 
     def run(x):
-        out = chain.forward_kinematics(x)
-        return torch.stack([v.get_matrix() for v in out.values()], 1)
+        # pytorch_kinematics' batched path: every frame's 4 × 4 as one (frames, B, 4, 4) tensor, the
+        # same output as kinflow's forward (its dict-of-Transform3d API is much slower per call)
+        return chain.forward_kinematics_tensor(x)
 
     with torch.no_grad():
         eager = batch / median_time(lambda: run(th))

@@ -78,6 +78,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=None)
     ap.add_argument("--grippers", default=",".join(registry.names()))
     ap.add_argument("--json", default=None, help="also write the figures here")
+    ap.add_argument("--no-kin", action="store_true", help="skip the kinematics-encoder and mixed-batch figures")
     args = ap.parse_args()
     n_points = args.points or (3000 if args.reduced else 15_000)
     repeats = args.repeats or (3 if args.reduced else 7)
@@ -86,6 +87,21 @@ def main() -> None:
     specs = [registry.get(n) for n in names]
     res: dict = {"machine": machine(), "backend": jax.default_backend(), "n_points": n_points, "grasps": args.grasps}
     print(f"machine: {res['machine']}  backend: {res['backend']}  jax {jax.__version__}", flush=True)
+
+    # compile time of the test-size model (scene encoder + one gripper's vmapped flow evaluation)
+    tiny = FlowNetConfig.tiny()
+    tname = max(names, key=lambda n: registry.get(n).n_dofs)
+    tnet = FlowNet(tiny, [registry.get(tname)], key=jax.random.PRNGKey(0))
+    tpts = jnp.asarray(np.random.default_rng(1).normal(size=(tiny.n_points, 3)) * 0.1, jnp.float32)
+    tT, tq, tt = grasps(np.random.default_rng(2), registry.get(tname), 4, np.zeros(3))
+
+    @eqx.filter_jit
+    def tiny_call(net, p, T, q, t):
+        sc = net.encode_scene(p)
+        return jax.vmap(lambda a, b, c: net.velocity(sc, tname, a, b, c))(T, q, t)
+
+    res["tiny_compile_s"] = timed_first(tiny_call, tnet, tpts, tT, tq, tt)[0]
+    print(f"tiny config: first call (compile + run) of scene encoder + {tname} velocity: {res['tiny_compile_s']:.1f} s", flush=True)
 
     net = FlowNet(cfg, specs, key=jax.random.PRNGKey(0))
     per_gripper = {n: n_params(net.kinematics_encoder.embeddings[n]) for n in names}
@@ -116,7 +132,7 @@ def main() -> None:
         print(f"{spec.name:8s} {spec.n_dofs:4d} {dt * 1e3:13.1f} {first:13.1f} {temp:9.1f}", flush=True)
 
     # kinematics encoder: 128 configurations × the paper's grippers, one call, each group at its DoF
-    kin_names = [n for n in PAPER_GRIPPERS if n in names]
+    kin_names = [] if args.no_kin else [n for n in PAPER_GRIPPERS if n in names]
     if kin_names:
         largest = max(kin_names, key=lambda n: registry.get(n).n_dofs)
         D = registry.get(largest).n_dofs

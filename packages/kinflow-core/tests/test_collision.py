@@ -81,3 +81,28 @@ def test_collision_guidance_reduces_penetration_of_a_gripper():
     corr = jax.jit(collision_correction(cost, start=0.0, iters=10, lr=0.005))
     y = corr(x, jnp.asarray(0.9))
     assert float(cost(y)) < 0.5 * c0
+
+
+@pytest.mark.parametrize("name", ["franka", "shadow"])
+def test_same_model_works_with_and_without_x64(name):
+    """A kinematics / collision model built once is used by float32 code and float64 tests alike."""
+    if name not in registry:
+        pytest.skip(f"{name} not registered")
+    spec = registry.get(name)
+    cm = collision_model(spec)
+    q = np.asarray((spec.lower + spec.upper) / 2)
+    pts = np.random.default_rng(0).normal(size=(8, 3)) * 0.05
+    results, keep = [], []
+    for x64 in (False, True, False, True):
+        with jax.enable_x64(x64):
+            dt = jnp.float64 if x64 else jnp.float32
+            args = jnp.eye(4, dtype=dt), jnp.asarray(q, dt), jnp.asarray(pts, dt)
+            # a jitted trace keeps the constants it converted alive; eager code then meets them
+            keep.append(jax.jit(cm.signed_distance))
+            results.append(np.asarray(keep[-1](*args), np.float64))
+            sd = cm.signed_distance(*args)
+            assert sd.dtype == dt
+            results.append(np.asarray(sd, np.float64))
+    np.testing.assert_allclose(results[0], results[2], atol=1e-5)
+    np.testing.assert_allclose(results[2], results[3], atol=1e-12)
+    np.testing.assert_allclose(results[2], results[6], atol=0)

@@ -275,3 +275,22 @@ def test_config_defaults_are_the_reference_and_errors_are_clear():
         FlowNetConfig(stage_points=(100, 10, 5))
     with pytest.raises(Exception):
         c.channels = 3  # frozen
+
+
+def test_tables_keep_float64_after_float32_use():
+    """The cached coefficient tables, first used by float32 code (training), stay exact in float64."""
+    rng = _rng(11)
+    tp = FCTP(3, 2, 4, 3, L, key=jax.random.PRNGKey(4))
+    with jax.enable_x64(False):
+        R32 = jnp.asarray(random_rotation_np(rng), jnp.float32)
+        x32 = e3nn.IrrepsArray("0e+1e+2e", jnp.ones((5, 3, DIM), jnp.float32))
+        y32 = e3nn.IrrepsArray("0e+1e+2e", jnp.ones((5, 2, DIM), jnp.float32))
+        # jitted traces keep the constants they converted alive, as a training run's do
+        keep = [jax.jit(lambda R: wigner_d(R, L))(R32), eqx.filter_jit(lambda m, a, b: m(a, b))(tp, x32, y32)]
+        assert keep[0][2].dtype == jnp.float32
+    R1, R2 = random_rotation_np(rng), random_rotation_np(rng)
+    D1, D2, D12 = _D(R1), _D(R2), _D(R1 @ R2)
+    for l in range(L + 1):
+        assert D12[l].dtype == jnp.float64
+        np.testing.assert_allclose(np.asarray(D1[l] @ D2[l]), np.asarray(D12[l]), atol=TOL64)
+    test_fctp_is_equivariant_and_couples_vectors()

@@ -48,7 +48,7 @@ class CollisionModel:
         Rs = T_scene_base[:3, :3] @ R  # (P, 3, 3)
         ts = jnp.einsum("ij,pj->pi", T_scene_base[:3, :3], t) + T_scene_base[:3, 3]
         local = jnp.einsum("pji,npj->npi", Rs, points[:, None, :] - ts[None])  # (N, P, 3)
-        size = jnp.asarray(self.size, local.dtype)
+        size = jnp.asarray(self.size.astype(local.dtype))
         # box
         d = jnp.abs(local) - size[None]
         outside = jnp.linalg.norm(jnp.maximum(d, 0.0) + 1e-12, axis=-1)
@@ -91,8 +91,11 @@ def _build(spec) -> CollisionModel:
         size[i, : len(p.size)] = p.size
     return CollisionModel(
         kin=kin,
-        link=np.array([kin.link_index(p.link) for p in prims], dtype=int),
+        # Index arrays kept on long-lived objects are int32: JAX caches the conversion of a NumPy
+        # array per object, so an int64 one used both with and without jax_enable_x64 would
+        # come back with the other mode's dtype.
+        link=np.array([kin.link_index(p.link) for p in prims], dtype=np.int32),
         T_link_geom=np.stack([p.T_link_geom for p in prims]) if prims else np.zeros((0, 4, 4)),
-        kind=np.array([_KINDS[p.kind] for p in prims], dtype=int),
+        kind=np.array([_KINDS[p.kind] for p in prims], dtype=np.int32),
         size=size,
     )

@@ -47,7 +47,7 @@ class GripperKinematics:
     _link_anchor: tuple[int, ...]  # frame index per link
     _link_R: np.ndarray  # (L, 3, 3) anchor → link
     _link_t: np.ndarray  # (L, 3)
-    _leader: np.ndarray  # (J,) DoF index driving each moving joint
+    _leader: np.ndarray  # (J,) int32 DoF index driving each moving joint
     _mult: np.ndarray  # (J,)
     _offset: np.ndarray  # (J,)
     _dof_link: tuple[int, ...]  # link index of each DoF joint's child
@@ -236,7 +236,7 @@ def build_kinematics(spec: "GripperSpec") -> GripperKinematics:
         _link_anchor=tuple(link_anchor),
         _link_R=np.stack(link_R),
         _link_t=np.stack(link_t),
-        _leader=np.asarray(leader, dtype=int),
+        _leader=np.asarray(leader, dtype=np.int32),  # int32: see _collision.py
         _mult=np.asarray(mult, dtype=float),
         _offset=np.asarray(offset, dtype=float),
         _dof_link=tuple(links.index(child_of[n]) for n in spec.dof_names),

@@ -233,7 +233,7 @@ class GripperMesher:
             faces.append(f + off)
             off += len(v)
         self.faces = np.concatenate(faces).astype(np.uint32) if faces else np.zeros((0, 3), np.uint32)
-        self.link_idx = np.array([self.kin.link_index(p.link) for p in self.prims], dtype=int)
+        self.link_idx = np.array([self.kin.link_index(p.link) for p in self.prims], dtype=np.int32)
         self.T_link_geom = np.stack([p.T_link_geom for p in self.prims]) if self.prims else np.zeros((0, 4, 4))
 
     def link_poses(self, q: np.ndarray) -> np.ndarray:

@@ -42,10 +42,10 @@ class MjxWorld:
         jax, jnp, mjx = _jax()
         j, d0 = self.job, self.d0
         a = j.base_qpos_adr
-        qpos = d0.qpos.at[a : a + 3].set(pos).at[a + 3 : a + 7].set(quat).at[np.asarray(j.qpos_adr, int)].set(qj)
+        qpos = d0.qpos.at[a : a + 3].set(pos).at[a + 3 : a + 7].set(quat).at[np.asarray(j.qpos_adr, np.int32)].set(qj)
         d = d0.replace(qpos=qpos, mocap_pos=d0.mocap_pos.at[j.mocap_id].set(pos),
                        mocap_quat=d0.mocap_quat.at[j.mocap_id].set(quat),
-                       ctrl=d0.ctrl.at[np.asarray(j.actuator_ids, int)].set(ctrl) if len(j.actuator_ids) else d0.ctrl)
+                       ctrl=d0.ctrl.at[np.asarray(j.actuator_ids, np.int32)].set(ctrl) if len(j.actuator_ids) else d0.ctrl)
         return mjx.forward(self.m, d)
 
     def _owners(self, d):
@@ -86,7 +86,7 @@ class MjxWorld:
         jax, jnp, mjx = _jax()
         j = self.job
         body = jnp.asarray(j.object_bodies)[target]
-        act = np.asarray(j.actuator_ids, int)
+        act = np.asarray(j.actuator_ids, np.int32)
         d = self._place(pos, quat, qj, c0)
         pen0, kind0 = self._penetration(d, target)
         z0 = d.xpos[body, 2]
@@ -111,7 +111,7 @@ class MjxWorld:
             outs = dict(contact=jnp.where(on, outs["contact"].at[c].set(self._n_contacts(d, target)), outs["contact"]),
                         unstable=jnp.where(on, outs["unstable"].at[c].set(bad), outs["unstable"]),
                         z=jnp.where(on, outs["z"].at[c].set(d.xpos[body, 2]), outs["z"]),
-                        q=jnp.where(check == 0, d.qpos[np.asarray(j.qpos_adr, int)][np.asarray(j.dof_joint, int)], outs["q"]))
+                        q=jnp.where(check == 0, d.qpos[np.asarray(j.qpos_adr, np.int32)][np.asarray(j.dof_joint, np.int32)], outs["q"]))
             return (d, saved, outs), None
 
         (_, _, outs), _ = jax.lax.scan(step, (d, saved, outs), rows)

@@ -40,7 +40,7 @@ class FlowNetConfig(BaseModel):
     # shared block sizes
     heads: int = Field(4, ge=1, description="attention heads of every aggregation")
     hidden: int = Field(64, ge=1, description="width of the scalar MLPs")
-    tp_channels: int = Field(32, ge=1, description="channels entering the fully connected tensor products")
+    tp_channels: int = Field(16, ge=1, description="channels entering the fully connected tensor products")
     dot_channels: int = Field(8, ge=1, description="channels whose per-ℓ dot products condition an edge")
     dir_channels: int = Field(16, ge=1, description="dir_mod channels of each token-graph message")
 
@@ -99,7 +99,7 @@ class FlowNetConfig(BaseModel):
             hidden=16,
             tp_channels=4,
             dot_channels=2,
-            dir_channels=2,
+            dir_channels=4,
             time_dim=8,
             dist_dim=8,
         )

@@ -30,8 +30,10 @@ class FlowNet(eqx.Module):
         - ``q_norm`` are the DoFs normalised to [−1, 1] by the spec's limits; ``t`` ∈ [0, 1].
         - ω and v are 3-vectors **expressed in the scene frame**: ω is the spatial angular velocity
           (Ṙ_scene_base = [ω]× R_scene_base) and v the velocity of the base origin
-          (ṗ_scene_base = v). Their scale is whatever the flow-matching loss trains (the
-          network itself works in ``position_scale`` × metres). q̇ is per normalised DoF.
+          (ṗ_scene_base = v, metres per unit of flow time: the network works in
+          ``position_scale`` × metres and its translation output is divided by it, so an untrained
+          network already predicts velocities of the size the loss compares). q̇ is per
+          normalised DoF.
         - Rotating the scene and the pose together by R rotates ω and v by R and leaves q̇
           unchanged; translating both leaves all three unchanged.
 
@@ -86,7 +88,7 @@ class FlowNet(eqx.Module):
         R = T[:3, :3]
         x = self.field(scene, tokens, pos, R, T[:3, 3] * self.cfg.position_scale, t)
         omega_b, v_b, qdot = self.head(self.kinematics_encoder.graph(gripper), x, pos, t)
-        return R @ omega_b, R @ v_b, qdot
+        return R @ omega_b, R @ v_b / self.cfg.position_scale, qdot
 
     def velocities(
         self, scene: SceneFeatures, grasps: Mapping[str, tuple[Array, Array, Array]]

@@ -19,6 +19,14 @@ def normal(key, shape: tuple[int, ...], std: float = 1.0) -> jax.Array:
     return jnp.asarray(np.random.default_rng(seed).standard_normal(shape) * std, jnp.float32)
 
 
+def uniform(key, shape: tuple[int, ...], bound: float) -> jax.Array:
+    """Uniform(−bound, bound) float32 array drawn deterministically from ``key``."""
+    if isinstance(key, jax.core.Tracer):
+        return jax.random.uniform(key, shape, minval=-bound, maxval=bound)
+    seed = np.asarray(jax.random.key_data(key)).ravel().astype(np.uint32)
+    return jnp.asarray(np.random.default_rng(seed).uniform(-bound, bound, shape), jnp.float32)
+
+
 def zeros(shape: tuple[int, ...]) -> jax.Array:
     return jnp.asarray(np.zeros(shape, np.float32))
 

@@ -38,6 +38,16 @@ def l_one_hot(l_max: int) -> np.ndarray:
     return np.eye(l_max + 1)[l_of_component(l_max)]
 
 
+def const(a: np.ndarray, dtype) -> Float[Array, "..."]:
+    """A cached NumPy table as a JAX array of ``dtype``.
+
+    Always converted from a fresh copy: JAX caches the conversion of a NumPy array per object
+    without regard to ``jax_enable_x64``, so a table first used in float32 would otherwise come
+    back rounded to float32 in float64 code.
+    """
+    return jnp.asarray(np.array(a, dtype=jnp.dtype(dtype)))
+
+
 def wrap(x: Float[Array, "*b c d"], l_max: int) -> e3nn.IrrepsArray:
     return e3nn.IrrepsArray(irreps(l_max), x)
 
@@ -72,7 +82,7 @@ def add_scalars(x: Float[Array, "*b c d"], s: Float[Array, "*b c"]) -> Float[Arr
 
 def dot_l(x: Float[Array, "*b c d"], y: Float[Array, "*b c d"], l_max: int) -> Float[Array, "*b c l"]:
     """Channel-wise dot product within each ℓ (rotation invariant)."""
-    return (x * y) @ jnp.asarray(l_one_hot(l_max), x.dtype)
+    return (x * y) @ const(l_one_hot(l_max), x.dtype)
 
 
 def norm2_l(x: Float[Array, "*b c d"], l_max: int) -> Float[Array, "*b c l"]:

@@ -22,7 +22,7 @@ from ._config import FlowNetConfig
 from ._dir_mod import DirMod
 from ._encodings import encode_distance
 from ._gripper_graph import N_POSE, N_RELATIONS, GripperGraph
-from ._irreps import dot_l, per_l, safe_norm
+from ._irreps import const, dot_l, per_l, safe_norm
 from ._linear import MLP
 from ._token_attention import TokenLayer
 from ._wigner import rotate, wigner_d
@@ -44,7 +44,7 @@ class GripperEmbedding(eqx.Module):
 
 def graph_scalars(rel_emb: Float[Array, "r e"], g: GripperGraph, dtype) -> Float[Array, "n n e1"]:
     """Edge scalars of the all-to-all token graph: relation embedding and tree distance."""
-    hops = jnp.asarray(g.hops, dtype)[..., None] / 8.0
+    hops = const(g.hops, dtype)[..., None] / 8.0
     return jnp.concatenate([rel_emb.astype(dtype)[np.asarray(g.relation, np.int32)], hops], axis=-1)
 
 
@@ -99,7 +99,7 @@ class KinematicsEncoder(eqx.Module):
             tokens = [emb.pose.astype(dt)]
             positions = [jnp.zeros((N_POSE, 3), dt)]
             if g.n_dofs:
-                lo, hi = jnp.asarray(g.lower, dt), jnp.asarray(g.upper, dt)
+                lo, hi = const(g.lower, dt), const(g.upper, dt)
                 T = g.kin.dof_frames(lo + (q_norm + 1.0) * 0.5 * (hi - lo))
                 R, p = T[:, :3, :3], T[:, :3, 3] * cfg.position_scale
                 z = rotate(emb.joints.astype(dt), wigner_d(R, cfg.l_max))

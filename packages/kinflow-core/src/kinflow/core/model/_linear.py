@@ -45,9 +45,10 @@ class MLP(eqx.Module):
 
     def __init__(self, d_in: int, d_out: int, hidden: int, depth: int = 2, *, key):
         sizes = [d_in] + [hidden] * (depth - 1) + [d_out]
-        keys = init.split(key, len(sizes) - 1)
-        self.weights = [init.normal(k, (a, b), 1 / np.sqrt(a)) for a, b, k in zip(sizes, sizes[1:], keys)]
-        self.biases = [init.zeros((b,)) for b in sizes[1:]]
+        keys = init.split(key, 2 * (len(sizes) - 1))
+        # equinox's / PyTorch's default: U(±1/√fan_in) for weights and biases
+        self.weights = [init.uniform(k, (a, b), 1 / np.sqrt(a)) for a, b, k in zip(sizes, sizes[1:], keys[::2])]
+        self.biases = [init.uniform(k, (b,), 1 / np.sqrt(a)) for a, b, k in zip(sizes, sizes[1:], keys[1::2])]
 
     def __call__(self, x: Float[Array, "*b din"], hidden_bias: Float[Array, "*b h"] | None = None) -> Float[Array, "*b dout"]:
         """``hidden_bias`` (broadcast) is added after the first layer: a cheap way to condition

@@ -18,7 +18,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from . import _init as init
-from ._irreps import irreps, unwrap, wrap
+from ._irreps import const, irreps, unwrap, wrap
 from ._linear import EquivLinear
 
 
@@ -26,11 +26,12 @@ from ._linear import EquivLinear
 def coupling(l_max: int) -> tuple[np.ndarray, e3nn.Irreps]:
     """Dense coefficients C (dim, dim, n) with e3nn.tensor_product(x, y) = Σ_ij x_i y_j C_ij·, and the
     (regrouped) output irreps, e.g. ``3x0e+6x1e+6x2e`` for l_max = 2."""
-    with jax.ensure_compile_time_eval():
+    # computed in float64 whatever mode the first caller runs in (the table is cached)
+    with jax.enable_x64(True), jax.ensure_compile_time_eval():
         ir = irreps(l_max)
         eye = np.eye(ir.dim)
-        x = e3nn.IrrepsArray(ir, jnp.asarray(eye[:, None, :]))
-        y = e3nn.IrrepsArray(ir, jnp.asarray(eye[None, :, :]))
+        x = e3nn.IrrepsArray(ir, jnp.asarray(eye[:, None, :], jnp.float64))
+        y = e3nn.IrrepsArray(ir, jnp.asarray(eye[None, :, :], jnp.float64))
         tp = e3nn.tensor_product(x, y, filter_ir_out=ir).regroup()
         return np.asarray(tp.array, np.float64), tp.irreps
 
@@ -38,7 +39,7 @@ def coupling(l_max: int) -> tuple[np.ndarray, e3nn.Irreps]:
 def tensor_product(a: Float[Array, "*b c d"], b: Float[Array, "*b c d"], l_max: int) -> list[Float[Array, "*b _ _"]]:
     """Channel-wise e3nn tensor product → per output ℓ an array (*b, c · paths_ℓ, 2ℓ+1)."""
     C, out_irreps = coupling(l_max)
-    tp = jnp.einsum("...ci,...cj,ijk->...ck", a, b, jnp.asarray(C, a.dtype))
+    tp = jnp.einsum("...ci,...cj,ijk->...ck", a, b, const(C, a.dtype))
     out, o = [], 0
     for mul, ir in out_irreps:
         n = mul * ir.dim

@@ -60,6 +60,8 @@ class TokenLayer(eqx.Module):
         self.ffn = FeedForward(C, C, L, key=ks[7])
 
     def apply(self, x, pos, edge, cond=None):
+        """x (n, C, d) tokens, pos (n, 3), edge (n, n, E) static edge scalars (receiver i, sender j),
+        cond (n_cond,) or None (e.g. the time encoding) → x (n, C, d)."""
         cfg, L1, n = self.cfg, self.cfg.l_max + 1, x.shape[0]
         dt = x.dtype
         h = self.ln1.apply(x)

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._irreps import safe_norm
+from ._irreps import const, safe_norm
 
 
 @functools.lru_cache(maxsize=None)
@@ -26,7 +26,7 @@ def wigner_d(R: Float[Array, "*b 3 3"], l_max: int) -> list[Float[Array, "*b _ _
     """
     Ds = [jnp.ones(R.shape[:-2] + (1, 1), R.dtype), R]
     for l in range(2, l_max + 1):
-        C = jnp.asarray(_cg_up(l), R.dtype)
+        C = const(_cg_up(l), R.dtype)
         Ds.append(jnp.einsum("abc,...ax,...by,xyd->...cd", C, R, Ds[-1], C))
     return Ds[: l_max + 1]
 

@@ -30,13 +30,16 @@ def group_loss(net, feats, centres, name, scene, poses, dofs, key, cfg: FlowConf
     xt = interpolate(x0, x1, t)
     target = displacement(xt, x1)
     T = jnp.zeros((n * G, 4, 4), poses.dtype).at[:, :3, :3].set(xt.R).at[:, :3, 3].set(xt.p).at[:, 3, 3].set(1.0)
-    scene_of = jnp.repeat(scene, G)
 
-    def one(s, T_, u_, t_):
-        f = jax.tree.map(lambda a: a[s], feats)
-        return net.velocity(f, name, T_, u_, t_)
+    # vmap over the group's scene rows, then over their G grasps: each grasp reads its row's scene
+    # features in place (a per-grasp gather would copy the whole feature pyramid G times)
+    def row(f, T_, u_, t_):
+        return jax.vmap(lambda a, b, c: net.velocity(f, name, a, b, c))(T_, u_, t_)
 
-    pred = jax.vmap(one)(scene_of, T, xt.u, t)
+    rows = jax.tree.map(lambda a: a[scene], feats)
+    split = lambda a: a.reshape((n, G) + a.shape[1:])  # noqa: E731
+    pred = jax.vmap(row)(rows, split(T), split(xt.u), split(t))
+    pred = jax.tree.map(lambda a: a.reshape((n * G,) + a.shape[2:]), pred)
     return loss_terms(pred, target, t, cfg)
 
 
