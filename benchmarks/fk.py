@@ -74,6 +74,10 @@ def main() -> None:
             import torch
 
             torch.set_num_threads(2)
+            import torch._dynamo
+
+            # one compiled graph per (gripper, batch): keep dynamo from falling back to eager
+            torch._dynamo.config.recompile_limit = 64
             print(f"torch {torch.__version__}, threads {torch.get_num_threads()}")
         except ImportError:
             torch_ok = False

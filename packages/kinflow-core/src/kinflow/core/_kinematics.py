@@ -1,7 +1,8 @@
 """Forward kinematics in JAX, built once from a parsed URDF.
 
-Moving joints are evaluated depth level by depth level, so a hand of 22 joints is 5 or 6 batched
-steps rather than 22 small ones; fixed joints are folded into constants at build time.
+Fixed joints are folded into constants at build time. Evaluation is written entry by entry with
+the tree's constants folded in at trace time (a joint about a unit axis costs a few products, a
+zero entry costs nothing), so XLA sees a flat elementwise program of the batch.
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._so3 import axis_angle_to_matrix
 
 if TYPE_CHECKING:
     from ._gripper_spec import GripperSpec
@@ -53,16 +53,6 @@ class GripperKinematics:
     _dof_link: tuple[int, ...]  # link index of each DoF joint's child
 
     @property
-    def _frame_level(self) -> dict[int, tuple[int, int]]:
-        """Frame id → (level of the frame stack, index within it); level 0 is the base."""
-        out, f = {0: (0, 0)}, 1
-        for li, lv in enumerate(self._levels):
-            for k in range(len(lv.joint)):
-                out[f] = (li + 1, k)
-                f += 1
-        return out
-
-    @property
     def n_links(self) -> int:
         return len(self.link_names)
 
@@ -86,58 +76,55 @@ class GripperKinematics:
             return jnp.zeros(q.shape[:-1] + (len(self.joint_names),), q.dtype)
         return q[..., self._leader] * self._mult.astype(q.dtype) + self._offset.astype(q.dtype)
 
-    def link_transforms(self, q: Float[Array, "*b dof"]) -> tuple[Float[Array, "*b link 3 3"], Float[Array, "*b link 3"]]:
-        """Rotation and translation of every link in the base frame."""
+    def _entries(self, q):
+        """Every link's pose as nested lists of scalar entries (arrays of the batch shape, or Python
+        floats where the entry is a constant of the kinematic tree)."""
         q = jnp.asarray(q)
         if not jnp.issubdtype(q.dtype, jnp.floating):
             q = q.astype(jnp.float32)
-        dt = q.dtype
-        batch = q.shape[:-1]
         qj = self.joint_values(q)
-        # frames live per level; a gather reads only the levels it needs (no growing concatenation)
-        Rs = [jnp.broadcast_to(jnp.eye(3, dtype=dt), batch + (1, 3, 3))]
-        ts = [jnp.zeros(batch + (1, 3), dt)]
-        where = self._frame_level  # frame id → (level, index in level)
-
-        def gather(ids):
-            lv_idx = {}
-            for k, f in enumerate(ids):
-                lv_idx.setdefault(where[f][0], []).append((k, where[f][1]))
-            if len(lv_idx) == 1:
-                (lvl, items), = lv_idx.items()
-                sel = np.array([i for _, i in items])
-                return Rs[lvl][..., sel, :, :], ts[lvl][..., sel, :]
-            parts_R, parts_t, order = [], [], []
-            for lvl, items in sorted(lv_idx.items()):
-                sel = np.array([i for _, i in items])
-                parts_R.append(Rs[lvl][..., sel, :, :])
-                parts_t.append(ts[lvl][..., sel, :])
-                order += [k for k, _ in items]
-            inv = np.argsort(np.array(order))
-            return jnp.concatenate(parts_R, axis=-3)[..., inv, :, :], jnp.concatenate(parts_t, axis=-2)[..., inv, :]
-
+        frames = [(_const3(np.eye(3)), [0.0, 0.0, 0.0])]  # frame 0: the base
         for lv in self._levels:
-            R_a, t_a = gather(lv.anchor)
-            v = qj[..., np.asarray(lv.joint)]
-            rev = lv.revolute.astype(dt)
-            axis = lv.axis.astype(dt)
-            A = jnp.einsum("...nij,njk->...nik", R_a, lv.C_R.astype(dt))
-            M = axis_angle_to_matrix(axis, v * rev)
-            R = A @ M
-            t = t_a + jnp.einsum("...nij,nj->...ni", R_a, lv.C_t.astype(dt)) + jnp.einsum(
-                "...nij,...nj->...ni", A, axis * (v * (1 - rev))[..., None]
-            )
-            Rs.append(R)
-            ts.append(t)
-        R_a, t_a = gather(self._link_anchor)
-        R_link = jnp.einsum("...nij,njk->...nik", R_a, self._link_R.astype(dt))
-        t_link = t_a + jnp.einsum("...nij,nj->...ni", R_a, self._link_t.astype(dt))
-        return R_link, t_link
+            for n, j in enumerate(lv.joint):
+                R_a, t_a = frames[lv.anchor[n]]
+                v = qj[..., j]
+                C, axis = lv.C_R[n], lv.axis[n]
+                if lv.revolute[n] > 0.5:
+                    # C·exp(θ[a]×) = C + sin θ · C[a]× + (1 − cos θ) · C[a]×²: constant matrices
+                    # times two scalars, so axis-aligned joints cost a handful of products
+                    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+                    s, c1 = jnp.sin(v), 1.0 - jnp.cos(v)
+                    P0, P1, P2 = _const3(C), _const3(C @ K), _const3(C @ K @ K)
+                    B = [[_add(_add(P0[i][k], _mul(s, P1[i][k])), _mul(c1, P2[i][k])) for k in range(3)] for i in range(3)]
+                    t_local = [float(x) for x in lv.C_t[n]]
+                else:
+                    B = _const3(C)
+                    Ca = C @ axis
+                    t_local = [_add(float(lv.C_t[n][i]), _mul(v, float(Ca[i]))) for i in range(3)]
+                frames.append((_matmul(R_a, B), [_add(a, b) for a, b in zip(t_a, _matvec(R_a, t_local))]))
+        out = []
+        for li in range(self.n_links):
+            R_a, t_a = frames[self._link_anchor[li]]
+            R = _matmul(R_a, _const3(self._link_R[li]))
+            t = [_add(a, b) for a, b in zip(t_a, _matvec(R_a, [float(x) for x in self._link_t[li]]))]
+            out.append((R, t))
+        return out, q.shape[:-1], q.dtype
+
+    def link_transforms(self, q: Float[Array, "*b dof"]) -> tuple[Float[Array, "*b link 3 3"], Float[Array, "*b link 3"]]:
+        """Rotation and translation of every link in the base frame."""
+        links, batch, dt = self._entries(q)
+        fill = lambda x: jnp.full(batch, x, dt) if isinstance(x, float) else x  # noqa: E731
+        R = jnp.stack([jnp.stack([fill(x) for row in R for x in row], -1) for R, _ in links], -2)
+        t = jnp.stack([jnp.stack([fill(x) for x in t], -1) for _, t in links], -2)
+        return R.reshape(batch + (self.n_links, 3, 3)), t
 
     def forward(self, q: Float[Array, "*b dof"]) -> Float[Array, "*b link 4 4"]:
         """``Ts_base_link``: homogeneous transform of every link in the base frame."""
-        R, t = self.link_transforms(q)
-        return to_homogeneous(R, t)
+        links, batch, dt = self._entries(q)
+        fill = lambda x: jnp.full(batch, x, dt) if isinstance(x, float) else x  # noqa: E731
+        rows = lambda R, t: [*R[0], t[0], *R[1], t[1], *R[2], t[2], 0.0, 0.0, 0.0, 1.0]  # noqa: E731
+        T = jnp.stack([jnp.stack([fill(x) for x in rows(R, t)], -1) for R, t in links], -2)
+        return T.reshape(batch + (self.n_links, 4, 4))
 
     __call__ = forward
 
@@ -157,6 +144,62 @@ def to_homogeneous(R: Float[Array, "*b 3 3"], t: Float[Array, "*b 3"]) -> Float[
     top = jnp.concatenate([R, t[..., None]], axis=-1)
     bottom = jnp.broadcast_to(jnp.array([0, 0, 0, 1], R.dtype), top.shape[:-2] + (1, 4))
     return jnp.concatenate([top, bottom], axis=-2)
+
+
+# ---- scalar algebra with constant folding: an entry is an array (batch shape) or a Python float
+_ZERO = 1e-12
+
+
+def _mul(a, b):
+    if isinstance(a, float) and isinstance(b, float):
+        return a * b
+    if isinstance(a, float):
+        a, b = b, a
+    if isinstance(b, float):
+        if abs(b) < _ZERO:
+            return 0.0
+        if abs(b - 1.0) < _ZERO:
+            return a
+        if abs(b + 1.0) < _ZERO:
+            return -a
+    return a * b
+
+
+def _add(a, b):
+    if isinstance(a, float) and isinstance(b, float):
+        return a + b
+    if isinstance(a, float) and abs(a) < _ZERO:
+        return b
+    if isinstance(b, float) and abs(b) < _ZERO:
+        return a
+    return a + b
+
+
+def _const3(M: np.ndarray) -> list[list[float]]:
+    return [[float(M[i, k]) for k in range(3)] for i in range(3)]
+
+
+def _matmul(A, B):
+    out = []
+    for i in range(3):
+        row = []
+        for k in range(3):
+            acc = 0.0
+            for m in range(3):
+                acc = _add(acc, _mul(A[i][m], B[m][k]))
+            row.append(acc)
+        out.append(row)
+    return out
+
+
+def _matvec(A, v):
+    out = []
+    for i in range(3):
+        acc = 0.0
+        for m in range(3):
+            acc = _add(acc, _mul(A[i][m], v[m]))
+        out.append(acc)
+    return out
 
 
 def build_kinematics(spec: "GripperSpec") -> GripperKinematics:
