@@ -66,6 +66,7 @@ def test_dataset_layout_info_and_reader(reference_dataset, capsys):
     y = json.loads((reference_dataset / "grasps" / sid / "franka.json").read_text())
     assert y["held"] == int((gs.labels == 1).sum())
     assert y["candidates"] >= y["impulse_stable"] >= 0 and y["transferred"] >= y["collision_free"] >= y["lift_tested"] >= y["held"]
+    assert y["sampled"] >= y["table_clear"] >= y["candidates"] > 0  # table-aware selection ran
     info = ds.info()
     assert info["scenes"] == 2 and "franka" in info["grippers"]
     assert ds.cloud(sid).points.shape == (2000, 3)
@@ -136,3 +137,29 @@ def test_ray_local_cluster_gives_the_same_dataset(reference_dataset, tmp_path):
     root = tmp_path / "data"
     kinflow("datagen", *ARGS, "-o", str(root), "--ray", "local", env_extra={"RAY_DISABLE_IMPORT_WARNING": "1"})
     assert content(root) == content(reference_dataset)
+
+
+@pytest.mark.parametrize("gripper", ["franka", "dexee"])
+def test_table_clearance_agrees_with_mujoco(gripper):
+    """The table-aware pre-selection only drops grasps that MuJoCo's collision check rejects too."""
+    from kinflow.core import ObjectSpec, PlacedObject, Pose, PrimitiveGeom, SceneSpec, TableSpec, registry
+    from kinflow.datagen._grasp_data import GraspDataConfig, sample_candidates, table_clearance, to_scene
+    from kinflow.eval import EvalConfig, collision_check
+
+    spec = registry.get(gripper)
+    cfg = GraspDataConfig(candidates_per_object=24)
+    objs = [ObjectSpec(id="box", source="test", primitives=[PrimitiveGeom(kind="box", size=(0.03, 0.05, 0.04))], mass=0.2),
+            ObjectSpec(id="can", source="test", primitives=[PrimitiveGeom(kind="cylinder", size=(0.035, 0.06))], mass=0.2)]
+    dropped = hits = 0
+    for obj, z in zip(objs, (0.04, 0.06)):
+        T, q = sample_candidates(spec, obj, cfg, seed=1)
+        pose = Pose(pos=(0.01, -0.02, z))
+        scene = SceneSpec(id="s", table=TableSpec(), objects=[PlacedObject(object=obj, pose=pose)], seed=0)
+        clear = table_clearance(spec, T, q, pose.matrix()[None], cfg) >= -EvalConfig().collision_tolerance
+        res = collision_check(scene, spec, to_scene(scene, {obj.id: GraspSet(gripper, T, q, [obj.id] * len(T))}),
+                              EvalConfig(), workers=1)
+        pose_col = res.info["penetration"][:, 0] > EvalConfig().collision_tolerance
+        assert not np.any(~clear & ~pose_col), "dropped a grasp whose pre-grasp MuJoCo finds collision-free"
+        dropped += int((~clear).sum())
+        hits += int(((res.info["collision_kind"][:, 0] == 2)).sum())
+    assert dropped >= hits > 0, f"{dropped} dropped, {hits} table hits found by MuJoCo"

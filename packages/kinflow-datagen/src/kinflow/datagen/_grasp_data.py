@@ -30,6 +30,9 @@ class GraspDataConfig(BaseModel):
 
     seed: int = 0
     candidates_per_object: int = Field(512, gt=0, description="sampled grasps per object before the impulse test")
+    table_oversample: int = Field(
+        4, ge=1, description="sample this many times more candidates and impulse-test first those whose pre-grasp "
+        "clears the table in at least one scene the object rests in (1: no table-aware selection)")
     max_lift_per_scene: int = Field(3000, gt=0, description="collision-free grasps lift-tested per scene")
     keep_per_scene: int = Field(1500, gt=0, description="held grasps kept per scene and gripper")
     surface_points: int = Field(30000, gt=0, description="surface samples per object for contact matching")
@@ -52,8 +55,10 @@ def _eval_config(cfg: GraspDataConfig):
 
 
 def sample_candidates(spec: GripperSpec, obj: ObjectSpec, cfg: GraspDataConfig, *, seed: int,
-                      base_dir: str | Path | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Object-frame candidate grasps from the sampler the gripper's structure calls for."""
+                      base_dir: str | Path | None = None, n: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Object-frame candidate grasps from the sampler the gripper's structure calls for (at most
+    ``n``, default ``cfg.candidates_per_object``)."""
+    n = n or cfg.candidates_per_object
     mesh = visual_mesh(obj, base_dir)
     rng = np.random.default_rng(seed)
     if spec.n_dofs == 0:
@@ -61,24 +66,72 @@ def sample_candidates(spec: GripperSpec, obj: ObjectSpec, cfg: GraspDataConfig, 
     if is_parallel_jaw(spec):
         T, q = sample_antipodal(spec, mesh, cfg.antipodal, seed=seed)
     else:
-        p, n = surface_samples(mesh, cfg.surface_points, rng)
-        seeds = max(1, min(cfg.contact.seeds, cfg.candidates_per_object))
-        T, q, _, _ = sample_contact_matching(spec, p, n, cfg.contact.model_copy(update={"seeds": seeds}), seed=seed)
-    if len(T) > cfg.candidates_per_object:
-        idx = np.sort(rng.choice(len(T), cfg.candidates_per_object, replace=False))
+        p, nrm = surface_samples(mesh, cfg.surface_points, rng)
+        seeds = max(1, min(cfg.contact.seeds, n))
+        T, q, _, _ = sample_contact_matching(spec, p, nrm, cfg.contact.model_copy(update={"seeds": seeds}), seed=seed)
+    if len(T) > n:
+        idx = np.sort(rng.choice(len(T), n, replace=False))
         T, q = T[idx], q[idx]
     return T, q
 
 
+def table_clearance(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, placements: np.ndarray,
+                    cfg: GraspDataConfig) -> np.ndarray:
+    """(N,) lowest point of the gripper's collision primitives over the table top (m), in the best of
+    ``placements`` (M, 4, 4) — the object's pose relative to the table top in each scene it rests in —
+    with the fingers as the collision check poses them (open or at the grasp's DoFs)."""
+    import jax.numpy as jnp
+
+    from kinflow.core import collision_model
+
+    cm = collision_model(spec)
+    n = len(T_obj_base)
+    if cm.n == 0 or n == 0 or len(placements) == 0:
+        return np.full(n, np.inf)
+    if _eval_config(cfg).collision_dofs == "open":
+        R_g, t_g = (np.asarray(a, np.float64)[None] for a in cm.geom_frames(jnp.asarray(spec.q_open, jnp.float32)))
+    else:
+        import jax
+
+        R_g, t_g = (np.asarray(a, np.float64) for a in jax.vmap(cm.geom_frames)(jnp.asarray(dofs, jnp.float32)))
+    size, kind = cm.size, cm.kind
+    T = np.einsum("mij,njk->mnik", placements, T_obj_base)  # (M, N, 4, 4) base in the table frame
+    Rz = np.einsum("mnj,npjk->mnpk", T[..., 2, :3], np.broadcast_to(R_g, (n,) + R_g.shape[1:]))  # z row of each geom
+    z = np.einsum("mnj,npj->mnp", T[..., 2, :3], np.broadcast_to(t_g, (n,) + t_g.shape[1:])) + T[..., None, 2, 3]
+    from kinflow.core._collision import KIND_BOX, KIND_CAPSULE
+
+    # how far each primitive reaches below its centre: box Σ|R_zi| e_i, capsule |R_zz| h + r, sphere r
+    reach = np.where(kind == KIND_BOX, np.einsum("mnpk,pk->mnp", np.abs(Rz), size),
+                     np.where(kind == KIND_CAPSULE, np.abs(Rz[..., 2]) * size[:, 1] + size[:, 0], size[:, 0]))
+    return (z - reach).min(axis=2).max(axis=0)
+
+
 def object_unit(spec: GripperSpec, obj: ObjectSpec, cfg: GraspDataConfig, *, base_dir=None,
+                placements: np.ndarray | None = None,
                 progress: Callable[[int, int], None] | None = None) -> tuple[GraspSet, dict]:
-    """Sample on one object and keep the grasps that pass the zero-gravity impulse test."""
+    """Sample on one object and keep the grasps that pass the zero-gravity impulse test.
+
+    ``placements`` (M, 4, 4): the object's poses relative to the table top in the scenes it rests
+    in. With them, ``table_oversample`` × more grasps are sampled and those whose pre-grasp sinks
+    into the table in every one of those scenes (they could only fail the scenes' collision check)
+    are dropped before the impulse test; the rest are impulse-tested up to the usual budget.
+    """
     from kinflow.eval import impulse_test
 
     seed = unit_seed(cfg.seed, "object", obj.id, spec.name)
-    T, q = sample_candidates(spec, obj, cfg, seed=seed, base_dir=base_dir)
+    yields = {}
+    if placements is not None and cfg.table_oversample > 1:
+        T, q = sample_candidates(spec, obj, cfg, seed=seed, base_dir=base_dir,
+                                 n=cfg.candidates_per_object * cfg.table_oversample)
+        ecfg = _eval_config(cfg)
+        clear = table_clearance(spec, T, q, np.asarray(placements, np.float64), cfg) >= -(ecfg.collision_tolerance + 1e-6)
+        keep = np.flatnonzero(clear)[: cfg.candidates_per_object]
+        yields = {"sampled": len(T), "table_clear": int(clear.sum())}
+        T, q = T[keep], q[keep]
+    else:
+        T, q = sample_candidates(spec, obj, cfg, seed=seed, base_dir=base_dir)
     cand = GraspSet(spec.name, T, q, [obj.id] * len(T), gripper_version=spec.version)
-    yields = {"candidates": len(cand)}
+    yields["candidates"] = len(cand)
     if len(cand) == 0:
         return cand, {**yields, "impulse_stable": 0}
     res = impulse_test(obj, spec, cand, _eval_config(cfg), backend=cfg.backend, workers=cfg.workers,
@@ -144,8 +197,20 @@ def scene_unit(spec: GripperSpec, scene: SceneSpec, per_object: dict[str, GraspS
     return out, yields
 
 
-def _object_job(gripper: str, obj: ObjectSpec, cfg: GraspDataConfig, base_dir) -> tuple[GraspSet, dict]:
-    return object_unit(registry.get(gripper), obj, cfg, base_dir=base_dir)
+def _object_job(gripper: str, obj: ObjectSpec, cfg: GraspDataConfig, base_dir,
+                placements: np.ndarray | None = None) -> tuple[GraspSet, dict]:
+    return object_unit(registry.get(gripper), obj, cfg, base_dir=base_dir, placements=placements)
+
+
+def placements_of(scenes: list[SceneSpec]) -> dict[str, np.ndarray]:
+    """Object id → (M, 4, 4) its poses relative to the table top, one per scene it rests in."""
+    out: dict[str, list[np.ndarray]] = {}
+    for s in scenes:
+        for p in s.objects:
+            T = p.pose.matrix().copy()
+            T[2, 3] -= s.table.height
+            out.setdefault(p.object.id, []).append(T)
+    return {k: np.stack(v) for k, v in out.items()}
 
 
 def _scene_job(gripper: str, scene: SceneSpec, root: str, cfg: GraspDataConfig, base_dir) -> tuple[GraspSet, dict]:
@@ -180,7 +245,8 @@ def run_units(root: str | Path, scenes: list[SceneSpec], grippers: list[str], cf
     for s in scenes:
         for p in s.objects:
             objects.setdefault(p.object.id, p.object)
-    jobs = [(g, objects[oid], cfg, base_dir) for g in grippers for oid in sorted(objects)
+    where = placements_of(scenes)
+    jobs = [(g, objects[oid], cfg, base_dir, where[oid]) for g in grippers for oid in sorted(objects)
             if specs[g].n_dofs and not lay.object_grasps(oid, g).is_file()]
     for (g, obj, *_), (gs, y) in zip(jobs, mapper(_object_job, jobs)):
         f = lay.object_grasps(obj.id, g)
@@ -191,7 +257,7 @@ def run_units(root: str | Path, scenes: list[SceneSpec], grippers: list[str], cf
     jobs = [(g, s, str(root), cfg, base_dir) for g in grippers for s in scenes
             if specs[g].n_dofs and not lay.grasps(s.id, g).is_file()]
     for (g, scene, *_), (gs, y) in zip(jobs, mapper(_scene_job, jobs)):
-        for key in ("candidates", "impulse_stable"):
+        for key in ("sampled", "table_clear", "candidates", "impulse_stable"):
             y[key] = 0
             for p in scene.objects:
                 f = lay.object_grasps(p.object.id, g).with_suffix(".json")
