@@ -106,3 +106,33 @@ def test_same_model_works_with_and_without_x64(name):
     np.testing.assert_allclose(results[0], results[2], atol=1e-5)
     np.testing.assert_allclose(results[2], results[3], atol=1e-12)
     np.testing.assert_allclose(results[2], results[6], atol=0)
+
+
+@pytest.mark.parametrize("name", ["franka", "shadow", "dexee"])
+def test_lowest_points_match_mujoco_plane_distance(name):
+    """Each primitive's lowest point over a horizontal plane equals MuJoCo's geom-to-plane distance."""
+    if name not in registry:
+        pytest.skip(f"{name} not registered")
+    import xml.etree.ElementTree as ET
+
+    from kinflow.eval import GripperHandle, SimOptions, model_xml
+
+    spec = registry.get(name)
+    cm = collision_model(spec)
+    rng = np.random.default_rng(3)
+    plane = ET.Element("geom", name="floor", type="plane", size="2 2 0.01", pos="0 0 0", contype="1", conaffinity="3")
+    model = mujoco.MjModel.from_xml_string(model_xml(spec, options=SimOptions(gravity=(0, 0, 0)), extra={"worldbody": [plane]}))
+    h = GripperHandle.find(model, spec)
+    data = mujoco.MjData(model)
+    fid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    for _ in range(3):
+        T = np.eye(4)
+        T[:3, :3] = random_rotation_np(rng)
+        T[:3, 3] = (0.0, 0.0, 0.3)
+        q = rng.uniform(spec.lower, spec.upper)
+        h.set_pose(model, data, T, q)
+        mujoco.mj_forward(model, data)
+        mj = min(mujoco.mj_geomDistance(model, data, int(g), fid, 1.0, None) for g in h.geom_ids)
+        with jax.enable_x64(True):
+            ours = float(jnp.min(cm.lowest_points(jnp.asarray(T), jnp.asarray(q))))
+        assert abs(ours - mj) < 1e-6, f"{name}: lowest point {ours:.6f} m, MuJoCo {mj:.6f} m"

@@ -141,3 +141,13 @@ def test_collision_correction_moves_out_of_obstacle():
     assert float(jnp.linalg.norm(y.p)) > 0.05 - 1e-6
     z = corr(x, jnp.asarray(0.1))  # before start: untouched
     np.testing.assert_allclose(z.p, x.p)
+
+
+def test_collision_correction_lifts_out_of_a_plane():
+    """A grasp sunk below a support plane is lifted by exactly its depth (after t ≥ start only)."""
+    corr = collision_correction(lambda x: jnp.zeros(()), start=0.5, depth_below=lambda x: 0.01 - (x.p[2] - 0.03))
+    x = GraspState(jnp.eye(3), jnp.array([0.1, 0.2, -0.05]), jnp.zeros(1))
+    y = corr(x, jnp.asarray(0.9))
+    np.testing.assert_allclose(np.asarray(y.p), [0.1, 0.2, 0.04], atol=1e-6)
+    np.testing.assert_allclose(np.asarray(corr(y, jnp.asarray(0.9)).p), np.asarray(y.p), atol=1e-7)  # already clear
+    np.testing.assert_allclose(np.asarray(corr(x, jnp.asarray(0.2)).p), np.asarray(x.p))

@@ -61,6 +61,18 @@ class CollisionModel:
         kind = jnp.asarray(self.kind)[None]
         return jnp.where(kind == KIND_BOX, box, jnp.where(kind == KIND_SPHERE, sph, cap))
 
+    def lowest_points(self, T_scene_base: Float[Array, "4 4"], q: Float[Array, "dof"]) -> Float[Array, "P"]:
+        """Lowest scene-frame z reached by each primitive (box Σ|R_zi|e_i below its centre, capsule
+        |R_zz| h + r, sphere r): the primitives' clearance over a horizontal plane, in closed form."""
+        R, t = self.geom_frames(q)
+        Rz = T_scene_base[2, :3] @ R  # (P, 3): the scene z row of each primitive's rotation
+        z = t @ T_scene_base[2, :3] + T_scene_base[2, 3]
+        size = jnp.asarray(self.size.astype(Rz.dtype))
+        kind = jnp.asarray(self.kind)
+        box = jnp.sum(jnp.abs(Rz) * size, axis=-1)
+        cap = jnp.abs(Rz[:, 2]) * size[:, 1] + size[:, 0]
+        return z - jnp.where(kind == KIND_BOX, box, jnp.where(kind == KIND_CAPSULE, cap, size[:, 0]))
+
     def penetration_cost(self, T_scene_base, q, points, margin: float = 0.0, mask=None) -> Float[Array, ""]:
         """Sum over points of the squared depth inside the deepest primitive (plus ``margin``)."""
         if self.n == 0:

@@ -136,7 +136,8 @@ def run_demo(out: Path, cfg: DemoConfig, console) -> dict:
         spec = registry.get(g)
         rows[g] = {}
         for guided in (False, True):
-            sampler = make_sampler(net, g, n=cfg.samples, flow=tcfg2.flow, collision_guidance=guided)
+            sampler = make_sampler(net, g, n=cfg.samples, flow=tcfg2.flow, collision_guidance=guided,
+                                   table_height=scene.table.height)
             gs = to_grasp_set(g, sampler(pts, jax.random.PRNGKey(cfg.seed)), scene_id=scene.id)
             gs = assign_objects(gs, cloud.points, cloud.object_index, cloud.object_ids)
             gs.save(report_dir / f"{g}-{'guided' if guided else 'plain'}.npz")

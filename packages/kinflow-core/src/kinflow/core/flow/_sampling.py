@@ -81,13 +81,17 @@ def integrate(field: Field, x0: GraspState, *, steps: int = 20, method: Literal[
 
 
 def collision_correction(cost: Callable[[GraspState], jnp.ndarray], *, start: float = 0.7, lr: float = 0.002,
-                         lr_rot: float = 0.02, lr_joint: float = 0.02, iters: int = 3
+                         lr_rot: float = 0.02, lr_joint: float = 0.02, iters: int = 3,
+                         depth_below: Callable[[GraspState], jnp.ndarray] | None = None,
                          ) -> Callable[[GraspState, jnp.ndarray], GraspState]:
     """Normalised gradient steps on a differentiable penetration ``cost(state)`` once t ≥ ``start``.
 
     Each iteration moves a penetrating grasp by ``lr`` (m) against the position gradient, ``lr_rot``
     (rad) against the rotation gradient (a scene-frame rotation vector) and ``lr_joint`` against the
-    normalised-joint gradient; grasps with zero cost are left alone. Works on one grasp; vmap outside.
+    normalised-joint gradient; grasps with zero cost are left alone. ``depth_below(state)`` (m), if
+    given, is how far the grasp sinks below a support plane (the table top): after the gradient steps
+    the grasp is lifted by exactly that along scene z — a projection, since a plane's penetration has
+    a closed form. Works on one grasp; vmap outside.
     """
 
     def unit(g):
@@ -105,6 +109,9 @@ def collision_correction(cost: Callable[[GraspState], jnp.ndarray], *, start: fl
             return GraspState(so3_exp(dw) @ x.R, x.p + dp, jnp.clip(x.u + du, -1, 1)), None
 
         x, _ = jax.lax.scan(one, x, None, length=iters)
+        if depth_below is not None:
+            lift = jnp.where(t >= start, jax.nn.relu(depth_below(x)), 0.0)
+            x = GraspState(x.R, x.p.at[2].add(lift), x.u)
         return x
 
     return corr

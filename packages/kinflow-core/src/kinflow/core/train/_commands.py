@@ -116,6 +116,9 @@ def sample_cmd(
     method: str = typer.Option("euler", help="euler or heun"),
     guidance: float = typer.Option(2.0, help="classifier-free guidance weight on pose (1 = off)"),
     collision_guidance: bool = typer.Option(True, "--collision-guidance/--no-collision-guidance"),
+    table_z: Optional[float] = typer.Option(
+        None, "--table-z", help="z of the support plane in the cloud's frame (read from a scene JSON when omitted); "
+        "collision guidance keeps grasps above it"),
     seed: int = typer.Option(0),
     path: bool = typer.Option(False, "--path", help="store each grasp's flow trajectory (for kinflow view)"),
 ) -> None:
@@ -137,11 +140,17 @@ def sample_cmd(
         raise ValueError(f"--method must be euler or heun, not '{method}'")
     pts = load_points(scene, cfg.model.n_points)
     labels = _cloud_labels(scene, pts)
+    if table_z is None and scene.suffix == ".json":
+        from .._scene import SceneSpec
+
+        table_z = SceneSpec.load(scene).table.height
     settings = {"checkpoint": str(checkpoint), "scene": str(scene), "gripper": gripper, "n": n, "steps": steps,
-                "method": method, "guidance": guidance, "collision_guidance": collision_guidance, "seed": seed}
+                "method": method, "guidance": guidance, "collision_guidance": collision_guidance, "table_z": table_z,
+                "seed": seed}
     with run_log("sample", settings) as log:
         sampler = make_sampler(net, gripper, n=n, flow=cfg.flow, steps=steps, method=method, guidance=guidance,
-                               dummy=cfg.dummy, collision_guidance=collision_guidance, return_path=path)
+                               dummy=cfg.dummy, collision_guidance=collision_guidance, table_height=table_z,
+                               return_path=path)
         res = sampler(jax.numpy.asarray(pts), jax.random.PRNGKey(seed))
         state, traj = res if path else (res, None)
         gs = to_grasp_set(gripper, state, traj, scene_id=scene.stem)

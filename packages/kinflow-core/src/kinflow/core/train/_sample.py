@@ -28,8 +28,13 @@ def _field(net, feats, gripper: str, joints: bool):
 def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), steps: int = 20, method: str = "euler",
                  guidance: float = 2.0, guidance_until: float = 0.8, dummy: str | None = "dummy",
                  collision_guidance: bool = True, collision_start: float = 0.7, collision_points: int = 2048,
-                 return_path: bool = False):
-    """A jitted ``sample(points (P, 3), key) -> (GraspState, path or None)`` for one gripper."""
+                 table_height: float | None = None, table_margin: float = 0.003, return_path: bool = False):
+    """A jitted ``sample(points (P, 3), key) -> (GraspState, path or None)`` for one gripper.
+
+    ``table_height`` (scene-frame z of the support plane, e.g. ``scene.table.height``): with
+    collision guidance on, grasps are also kept ``table_margin`` above that plane (closed-form lift
+    of the lowest collision primitive), which the point cloud's sheet of table points alone cannot
+    do for a hand that has passed through it."""
     spec = registry.get(gripper)
     lo, hi = jnp.asarray(spec.lower, jnp.float32), jnp.asarray(spec.upper, jnp.float32)
     use_dummy = dummy is not None and dummy in net.grippers and guidance != 1.0
@@ -52,7 +57,15 @@ def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), 
                 q = lo + (x.u + 1.0) * 0.5 * (hi - lo)
                 return cm.penetration_cost(T, q, sub)
 
-            one = collision_correction(cost, start=collision_start)
+            depth = None
+            if table_height is not None:
+
+                def depth(x: GraspState):
+                    T = jnp.eye(4, dtype=x.p.dtype).at[:3, :3].set(x.R).at[:3, 3].set(x.p)
+                    q = lo + (x.u + 1.0) * 0.5 * (hi - lo)
+                    return table_height + table_margin - jnp.min(cm.lowest_points(T, q))
+
+            one = collision_correction(cost, start=collision_start, depth_below=depth)
             correction = jax.vmap(one, in_axes=(0, None))
         return integrate(field, x0, steps=steps, method=method, t_max=flow.t_max, correction=correction,
                          return_path=return_path)
