@@ -79,3 +79,24 @@ def test_contact_matching_reaches_targets_on_a_sphere():
     cw = np.einsum("nij,nkj->nki", T[:, :3, :3], c) + T[:, None, :3, 3]
     r = np.linalg.norm(cw, axis=-1)
     assert np.all(r > 0.03) and np.median(r) < 0.08
+
+
+def test_dexterous_candidates_start_clear_of_the_object():
+    """Contact-matching candidates have their fingers opened until clear: MuJoCo finds (almost) none
+    of them penetrating the object at their pose, where most did before."""
+    from kinflow.core import GraspSet, ObjectSpec, PlacedObject, Pose, PrimitiveGeom, SceneSpec, TableSpec
+    from kinflow.datagen._grasp_data import GraspDataConfig, sample_candidates, to_scene
+    from kinflow.eval import EvalConfig, collision_check
+
+    spec = registry.get("dexee")
+    obj = ObjectSpec(id="box", source="test", primitives=[PrimitiveGeom(kind="box", size=(0.03, 0.04, 0.05))], mass=0.2)
+    scene = SceneSpec(id="s", table=TableSpec(), objects=[PlacedObject(object=obj, pose=Pose(pos=(0.0, 0.0, 0.5)))], seed=0)
+    rates = {}
+    for clearance in (0.0, 0.002):
+        cfg = GraspDataConfig(candidates_per_object=24, contact=ContactMatchingConfig(seeds=24, clearance=clearance))
+        T, q = sample_candidates(spec, obj, cfg, seed=2)
+        assert len(T) > 0
+        res = collision_check(scene, spec, to_scene(scene, {"box": GraspSet("dexee", T, q, ["box"] * len(T))}),
+                              EvalConfig(), workers=1)
+        rates[clearance] = float((res.info["penetration"][:, 0] > EvalConfig().collision_tolerance).mean())
+    assert rates[0.002] <= 0.1 and rates[0.0] >= rates[0.002] + 0.2, rates

@@ -36,6 +36,10 @@ class ContactMatchingConfig(BaseModel):
     w_penetration: float = 100.0
     penetration_points: int = Field(256, gt=0, description="object surface points for the penetration term")
     max_error: float = Field(0.015, gt=0, description="keep grasps whose mean fingertip error is below this (m)")
+    clearance: float = Field(
+        0.002, ge=0, description="open each grasp's fingers towards the spec's open pose until every collision "
+        "primitive is this far off the object (m); grasps still penetrating fully open are dropped")
+    clearance_points: int = Field(4096, gt=0, description="object surface points for the clearance check")
 
 
 def _fps_np(points: np.ndarray, k: int, start: int = 0) -> np.ndarray:
@@ -185,3 +189,47 @@ def sample_contact_matching(spec: GripperSpec, points: np.ndarray, normals: np.n
 
 
 __all__ = ["ContactMatchingConfig", "sample_contact_matching"]
+
+
+def open_until_clear(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, points: np.ndarray,
+                     clearance: float, steps: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    """Each grasp's DoFs moved towards ``spec.q_open`` by the smallest of ``steps`` equal fractions
+    that leaves every collision primitive ``clearance`` (m) off ``points`` — the pose the closing
+    motion then starts from; grasps that penetrate even fully open are dropped.
+
+    Returns:
+        (kept indices (K,), their DoFs (K, D)).
+    """
+    cm = collision_model(spec)
+    n = len(T_obj_base)
+    if n == 0 or cm.n == 0:
+        return np.arange(n), np.asarray(dofs)
+    T = jnp.asarray(T_obj_base, jnp.float32)
+    P = jnp.asarray(points, jnp.float32)
+    q_open = jnp.asarray(spec.q_open, jnp.float32)
+    fn = _clearance_fn(spec)
+    chosen = np.full(n, -1)
+    out = np.asarray(dofs, np.float64).copy()
+    for k in range(steps + 1):
+        s = k / steps
+        q = (1 - s) * jnp.asarray(dofs, jnp.float32) + s * q_open
+        d = np.asarray(fn(T, q, P))
+        new = (chosen < 0) & (d >= clearance)
+        out[new] = np.asarray(q)[new]
+        chosen[new] = k
+        if (chosen >= 0).all():
+            break
+    keep = np.flatnonzero(chosen >= 0)
+    return keep, out[keep]
+
+
+_CLEARANCE: dict[int, object] = {}
+
+
+def _clearance_fn(spec: GripperSpec):
+    """Jitted (T (N,4,4), q (N,D), points (M,3)) → (N,) smallest signed distance, cached per spec."""
+    key = id(spec)
+    if key not in _CLEARANCE:
+        cm = collision_model(spec)
+        _CLEARANCE[key] = jax.jit(jax.vmap(lambda T, q, P: jnp.min(cm.signed_distance(T, q, P)), in_axes=(0, 0, None)))
+    return _CLEARANCE[key]

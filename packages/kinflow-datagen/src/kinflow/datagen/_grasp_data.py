@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from kinflow.core import GraspSet, GripperSpec, ObjectSpec, SceneSpec, atomic_write_bytes, registry
 
 from ._antipodal import AntipodalConfig, sample_antipodal, surface_samples
-from ._contact_matching import ContactMatchingConfig, sample_contact_matching
+from ._contact_matching import ContactMatchingConfig, open_until_clear, sample_contact_matching
 from kinflow.core._dataset import Layout
 from ._geometry import visual_mesh
 from ._gripper_frame import is_parallel_jaw
@@ -69,6 +69,10 @@ def sample_candidates(spec: GripperSpec, obj: ObjectSpec, cfg: GraspDataConfig, 
         p, nrm = surface_samples(mesh, cfg.surface_points, rng)
         seeds = max(1, min(cfg.contact.seeds, n))
         T, q, _, _ = sample_contact_matching(spec, p, nrm, cfg.contact.model_copy(update={"seeds": seeds}), seed=seed)
+        if cfg.contact.clearance > 0 and len(T):
+            sub = p[rng.choice(len(p), min(cfg.contact.clearance_points, len(p)), replace=False)]
+            keep, q = open_until_clear(spec, T, q, sub, cfg.contact.clearance)
+            T = T[keep]
     if len(T) > n:
         idx = np.sort(rng.choice(len(T), n, replace=False))
         T, q = T[idx], q[idx]
