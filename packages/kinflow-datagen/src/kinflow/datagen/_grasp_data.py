@@ -84,6 +84,7 @@ def table_clearance(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray,
     """(N,) lowest point of the gripper's collision primitives over the table top (m), in the best of
     ``placements`` (M, 4, 4) — the object's pose relative to the table top in each scene it rests in —
     with the fingers as the collision check poses them (open or at the grasp's DoFs)."""
+    import jax
     import jax.numpy as jnp
 
     from kinflow.core import collision_model
@@ -92,22 +93,12 @@ def table_clearance(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray,
     n = len(T_obj_base)
     if cm.n == 0 or n == 0 or len(placements) == 0:
         return np.full(n, np.inf)
+    q = np.asarray(dofs, np.float32)
     if _eval_config(cfg).collision_dofs == "open":
-        R_g, t_g = (np.asarray(a, np.float64)[None] for a in cm.geom_frames(jnp.asarray(spec.q_open, jnp.float32)))
-    else:
-        import jax
-
-        R_g, t_g = (np.asarray(a, np.float64) for a in jax.vmap(cm.geom_frames)(jnp.asarray(dofs, jnp.float32)))
-    size, kind = cm.size, cm.kind
-    T = np.einsum("mij,njk->mnik", placements, T_obj_base)  # (M, N, 4, 4) base in the table frame
-    Rz = np.einsum("mnj,npjk->mnpk", T[..., 2, :3], np.broadcast_to(R_g, (n,) + R_g.shape[1:]))  # z row of each geom
-    z = np.einsum("mnj,npj->mnp", T[..., 2, :3], np.broadcast_to(t_g, (n,) + t_g.shape[1:])) + T[..., None, 2, 3]
-    from kinflow.core._collision import KIND_BOX, KIND_CAPSULE
-
-    # how far each primitive reaches below its centre: box Σ|R_zi| e_i, capsule |R_zz| h + r, sphere r
-    reach = np.where(kind == KIND_BOX, np.einsum("mnpk,pk->mnp", np.abs(Rz), size),
-                     np.where(kind == KIND_CAPSULE, np.abs(Rz[..., 2]) * size[:, 1] + size[:, 0], size[:, 0]))
-    return (z - reach).min(axis=2).max(axis=0)
+        q = np.broadcast_to(np.asarray(spec.q_open, np.float32), q.shape)
+    T = np.einsum("mij,njk->mnik", placements, T_obj_base).astype(np.float32)  # (M, N, 4, 4) base over the table
+    low = jax.vmap(jax.vmap(lambda T_, q_: jnp.min(cm.lowest_points(T_, q_))), in_axes=(0, None))(jnp.asarray(T), jnp.asarray(q))
+    return np.asarray(low, np.float64).max(axis=0)
 
 
 def object_unit(spec: GripperSpec, obj: ObjectSpec, cfg: GraspDataConfig, *, base_dir=None,
