@@ -110,21 +110,21 @@ class GripperKinematics:
             out.append((R, t))
         return out, q.shape[:-1], q.dtype
 
-    def link_transforms(self, q: Float[Array, "*b dof"]) -> tuple[Float[Array, "*b link 3 3"], Float[Array, "*b link 3"]]:
-        """Rotation and translation of every link in the base frame."""
+    def _stacked(self, q, entries_of_link) -> Float[Array, "*b link e"]:
+        """(*b, link, e) array of ``entries_of_link(R, t)`` per link, constants broadcast to the batch."""
         links, batch, dt = self._entries(q)
         fill = lambda x: jnp.full(batch, x, dt) if isinstance(x, float) else x  # noqa: E731
-        R = jnp.stack([jnp.stack([fill(x) for row in R for x in row], -1) for R, _ in links], -2)
-        t = jnp.stack([jnp.stack([fill(x) for x in t], -1) for _, t in links], -2)
-        return R.reshape(batch + (self.n_links, 3, 3)), t
+        return jnp.stack([jnp.stack([fill(x) for x in entries_of_link(R, t)], -1) for R, t in links], -2)
+
+    def link_transforms(self, q: Float[Array, "*b dof"]) -> tuple[Float[Array, "*b link 3 3"], Float[Array, "*b link 3"]]:
+        """Rotation and translation of every link in the base frame."""
+        Rt = self._stacked(q, lambda R, t: [*R[0], *R[1], *R[2], *t])
+        return Rt[..., :9].reshape(Rt.shape[:-1] + (3, 3)), Rt[..., 9:]
 
     def forward(self, q: Float[Array, "*b dof"]) -> Float[Array, "*b link 4 4"]:
         """``Ts_base_link``: homogeneous transform of every link in the base frame."""
-        links, batch, dt = self._entries(q)
-        fill = lambda x: jnp.full(batch, x, dt) if isinstance(x, float) else x  # noqa: E731
-        rows = lambda R, t: [*R[0], t[0], *R[1], t[1], *R[2], t[2], 0.0, 0.0, 0.0, 1.0]  # noqa: E731
-        T = jnp.stack([jnp.stack([fill(x) for x in rows(R, t)], -1) for R, t in links], -2)
-        return T.reshape(batch + (self.n_links, 4, 4))
+        T = self._stacked(q, lambda R, t: [*R[0], t[0], *R[1], t[1], *R[2], t[2], 0.0, 0.0, 0.0, 1.0])
+        return T.reshape(T.shape[:-1] + (4, 4))
 
     __call__ = forward
 
@@ -138,12 +138,6 @@ class GripperKinematics:
         links = np.asarray(links, dtype=int)
         local = jnp.asarray(local, dtype=R.dtype)
         return jnp.einsum("...nij,nj->...ni", R[..., links, :, :], local) + t[..., links, :]
-
-
-def to_homogeneous(R: Float[Array, "*b 3 3"], t: Float[Array, "*b 3"]) -> Float[Array, "*b 4 4"]:
-    top = jnp.concatenate([R, t[..., None]], axis=-1)
-    bottom = jnp.broadcast_to(jnp.array([0, 0, 0, 1], R.dtype), top.shape[:-2] + (1, 4))
-    return jnp.concatenate([top, bottom], axis=-2)
 
 
 # ---- scalar algebra with constant folding: an entry is an array (batch shape) or a Python float

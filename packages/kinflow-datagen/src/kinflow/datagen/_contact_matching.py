@@ -223,13 +223,11 @@ def open_until_clear(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray
     return keep, out[keep]
 
 
-_CLEARANCE: dict[int, object] = {}
-
-
 def _clearance_fn(spec: GripperSpec):
-    """Jitted (T (N,4,4), q (N,D), points (M,3)) → (N,) smallest signed distance, cached per spec."""
-    key = id(spec)
-    if key not in _CLEARANCE:
+    """Jitted (T (N,4,4), q (N,D), points (M,3)) → (N,) smallest signed distance, built once per spec."""
+
+    def build():
         cm = collision_model(spec)
-        _CLEARANCE[key] = jax.jit(jax.vmap(lambda T, q, P: jnp.min(cm.signed_distance(T, q, P)), in_axes=(0, 0, None)))
-    return _CLEARANCE[key]
+        return jax.jit(jax.vmap(lambda T, q, P: jnp.min(cm.signed_distance(T, q, P)), in_axes=(0, 0, None)))
+
+    return spec.cached("clearance_fn", build)
