@@ -114,7 +114,10 @@ class GripperKinematics:
         """(*b, link, e) array of ``entries_of_link(R, t)`` per link, constants broadcast to the batch."""
         links, batch, dt = self._entries(q)
         fill = lambda x: jnp.full(batch, x, dt) if isinstance(x, float) else x  # noqa: E731
-        return jnp.stack([jnp.stack([fill(x) for x in entries_of_link(R, t)], -1) for R, t in links], -2)
+        per_link = [entries_of_link(R, t) for R, t in links]
+        # one flat stack, then a reshape: XLA interleaves one concatenate faster than two nested ones
+        flat = jnp.stack([fill(x) for e in per_link for x in e], -1)
+        return flat.reshape(batch + (len(links), len(per_link[0])))
 
     def link_transforms(self, q: Float[Array, "*b dof"]) -> tuple[Float[Array, "*b link 3 3"], Float[Array, "*b link 3"]]:
         """Rotation and translation of every link in the base frame."""

@@ -204,18 +204,20 @@ def open_until_clear(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray
     n = len(T_obj_base)
     if n == 0 or cm.n == 0:
         return np.arange(n), np.asarray(dofs)
-    T = jnp.asarray(T_obj_base, jnp.float32)
+    pad = np.minimum(np.arange(1 << (n - 1).bit_length()), n - 1)  # a power-of-two batch: few compilations
+    T = jnp.asarray(np.asarray(T_obj_base)[pad], jnp.float32)
     P = jnp.asarray(points, jnp.float32)
     q_open = jnp.asarray(spec.q_open, jnp.float32)
+    q_grasp = jnp.asarray(np.asarray(dofs)[pad], jnp.float32)
     fn = _clearance_fn(spec)
     chosen = np.full(n, -1)
     out = np.asarray(dofs, np.float64).copy()
     for k in range(steps + 1):
         s = k / steps
-        q = (1 - s) * jnp.asarray(dofs, jnp.float32) + s * q_open
-        d = np.asarray(fn(T, q, P))
+        q = (1 - s) * q_grasp + s * q_open
+        d = np.asarray(fn(T, q, P))[:n]
         new = (chosen < 0) & (d >= clearance)
-        out[new] = np.asarray(q)[new]
+        out[new] = np.asarray(q)[:n][new]
         chosen[new] = k
         if (chosen >= 0).all():
             break

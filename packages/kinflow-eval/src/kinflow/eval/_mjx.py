@@ -118,11 +118,16 @@ class MjxWorld:
         return pen0, kind0, z0, outs
 
     # ------------------------------------------------------------------ batched
+    def _size(self, n: int) -> int:
+        """The compiled batch size for ``n`` grasps: the chunk, or the next power of two below it, so
+        grasp sets of many different sizes (one per object in data generation) share a few programs."""
+        return min(self.chunk, 1 << max(n - 1, 0).bit_length())
+
     def _chunks(self, batch, fn):
         """Run ``fn`` over fixed-size chunks (padded with the last grasp) and concatenate."""
         _, jnp, _ = _jax()
         n = len(batch)
-        size = min(self.chunk, max(n, 1))
+        size = self._size(n)
         res = []
         for s in range(0, n, size):
             idx = np.minimum(np.arange(s, s + size), n - 1)
@@ -134,7 +139,7 @@ class MjxWorld:
 
     def collision(self, batch, shift: float, progress=None) -> dict[str, np.ndarray]:
         jax, jnp, _ = _jax()
-        key = ("collision", min(self.chunk, max(len(batch), 1)))
+        key = ("collision", self._size(len(batch)))
         if key not in self._fns:
             f = jax.vmap(lambda p, q, R, qj, c, t: self._collision_one(p, q, R, qj, c, t, shift))
             self._fns[key] = jax.jit(lambda p, q, R, qj, c, t: dict(zip(("penetration", "collision_kind"), f(p, q, R, qj, c, t))))
@@ -142,8 +147,7 @@ class MjxWorld:
 
     def dynamic(self, batch, schedule, max_speed: float) -> dict[str, np.ndarray]:
         jax, jnp, _ = _jax()
-        size = min(self.chunk, max(len(batch), 1))
-        key = ("dynamic", schedule.n_steps, len(schedule.labels), size, float(max_speed))
+        key = ("dynamic", schedule.n_steps, len(schedule.labels), self._size(len(batch)), float(max_speed))
         C = len(schedule.labels)
         rows = (jnp.asarray(schedule.alpha, jnp.float32), jnp.asarray(schedule.lift, jnp.float32),
                 jnp.asarray(schedule.force, jnp.float32), jnp.asarray(schedule.check, jnp.int32),
