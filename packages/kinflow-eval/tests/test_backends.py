@@ -56,3 +56,26 @@ def test_mjx_agrees_with_cpu_lift(helpers):
     assert agreement(cpu, mjx) >= 0.95, list(zip(cpu.reasons, mjx.reasons))
     assert agreement(cpu, mjx, level="code") >= 0.9
     assert (mjx.config["noslip_iterations"], mjx.config["noslip_iterations_used"]) == (3, 0)  # MJX has no noslip
+
+
+@pytest.mark.slow
+def test_mjx_worlds_of_one_structure_share_a_program(helpers):
+    """Two boxes of different sizes compile one collision program; the second box's verdicts with the
+    shared program equal those of a program compiled for it alone (nothing of the first box leaks)."""
+    from kinflow.eval import _mjx, _protocols
+
+    grasps = _mixed_grasps(helpers, n=12, seed=3)
+    small, large = helpers.box_scene(), helpers.box_scene(half=(0.05, 0.04, 0.07), mass=0.3)
+    _mjx._PROGRAMS.clear()
+    _protocols._MJX_WORLDS.clear()
+    first = collision_check(small, "franka", grasps, backend="mjx")
+    shared = collision_check(large, "franka", grasps, backend="mjx")
+    assert not np.array_equal(first.info["penetration"], shared.info["penetration"])  # the sizes matter
+    assert len(_mjx._PROGRAMS) == 1 and len(_protocols._MJX_WORLDS) == 2
+    _mjx._PROGRAMS.clear()
+    alone = collision_check(large, "franka", grasps, backend="mjx")
+    assert shared.reasons == alone.reasons
+    np.testing.assert_array_equal(shared.info["penetration"], alone.info["penetration"])
+    cpu = collision_check(large, "franka", grasps, workers=1)
+    assert agreement(cpu, shared) >= 0.95
+    assert len(set(cpu.reasons)) >= 2

@@ -1,8 +1,11 @@
 """MJX backend: the same schedule as the CPU backend, for one world, vmapped over grasps and jitted.
 
 ``mjx.put_model`` runs once per world; one step call site sits inside a ``jax.lax.scan`` over the
-schedule's rows, so each (world, schedule, chunk size) compiles once. MJX has no noslip solver:
-its worlds are built with ``noslip_iterations=0`` (the CPU backend keeps the reference's 3).
+schedule's rows. The device model and data are arguments of the compiled programs, not constants
+in them, so worlds of the same structure (the same geoms, bodies and joints, only sizes, masses or
+poses differing — e.g. every box object of a dataset) share one program per (protocol schedule,
+batch size). MJX has no noslip solver: its worlds are built with ``noslip_iterations=0`` (the CPU
+backend keeps the reference's 3).
 """
 
 from __future__ import annotations
@@ -13,6 +16,9 @@ import numpy as np
 
 from ._job import GRIPPER, TABLE
 
+_PROGRAMS: dict = {}  # structure key → jitted program, shared by worlds
+_MAX_PROGRAMS = 32
+
 
 def _jax():
     import jax
@@ -22,9 +28,17 @@ def _jax():
     return jax, jnp, mjx
 
 
+def _program(key, build):
+    if key not in _PROGRAMS:
+        if len(_PROGRAMS) >= _MAX_PROGRAMS:
+            _PROGRAMS.pop(next(iter(_PROGRAMS)))
+        _PROGRAMS[key] = build()
+    return _PROGRAMS[key]
+
+
 @dataclasses.dataclass
 class MjxWorld:
-    """A world on the device and its compiled protocol functions."""
+    """A world on the device; its protocol programs are compiled once per world structure."""
 
     job: object
     model: object  # mujoco.MjModel
@@ -32,33 +46,41 @@ class MjxWorld:
 
     def __post_init__(self):
         jax, jnp, mjx = _jax()
-        self.m = mjx.put_model(self.model, impl="jax")
-        self.d0 = mjx.make_data(self.m)
-        self.owner = jnp.asarray(self.job.geom_owner)
-        self._fns: dict = {}
+        m = mjx.put_model(self.model, impl="jax")
+        if self.model.nhfield == 0:
+            # a host-side copy of geom_rbound that only height-field collisions read; it differs
+            # between objects of different sizes and would otherwise split the program cache
+            m = m.replace(_impl=m._impl.replace(geom_rbound_hfield=np.zeros_like(m._impl.geom_rbound_hfield)))
+        self.m = m
+        self.d0 = mjx.make_data(m)
+        self.owner = jnp.asarray(self.job.geom_owner, jnp.int32)
+        j = self.job
+        index = (j.base_qpos_adr, j.mocap_id, *(np.asarray(a, np.int64).tobytes() for a in
+                 (j.qpos_adr, j.dof_joint, j.actuator_ids, j.object_bodies)))
+        self._structure = (jax.tree_util.tree_structure(m), index, len(j.geom_owner))
 
     # ------------------------------------------------------------------ one world
-    def _place(self, pos, quat, qj, ctrl):
+    def _place(self, w, pos, quat, qj, ctrl):
         jax, jnp, mjx = _jax()
-        j, d0 = self.job, self.d0
+        j, d0 = self.job, w["d0"]
         a = j.base_qpos_adr
         qpos = d0.qpos.at[a : a + 3].set(pos).at[a + 3 : a + 7].set(quat).at[np.asarray(j.qpos_adr, np.int32)].set(qj)
         d = d0.replace(qpos=qpos, mocap_pos=d0.mocap_pos.at[j.mocap_id].set(pos),
                        mocap_quat=d0.mocap_quat.at[j.mocap_id].set(quat),
                        ctrl=d0.ctrl.at[np.asarray(j.actuator_ids, np.int32)].set(ctrl) if len(j.actuator_ids) else d0.ctrl)
-        return mjx.forward(self.m, d)
+        return mjx.forward(w["m"], d)
 
-    def _owners(self, d):
-        _, jnp, _ = _jax()
+    @staticmethod
+    def _owners(w, d):
         con = d._impl.contact
         g = con.geom
-        return self.owner[g[:, 0]], self.owner[g[:, 1]], con.dist
+        return w["owner"][g[:, 0]], w["owner"][g[:, 1]], con.dist
 
-    def _penetration(self, d, target):
+    def _penetration(self, w, d, target):
         _, jnp, _ = _jax()
         if d._impl.contact.dist.shape[0] == 0:
             return jnp.zeros(()), jnp.array(-1, jnp.int8)
-        o1, o2, dist = self._owners(d)
+        o1, o2, dist = self._owners(w, d)
         grip = ((o1 == GRIPPER) | (o2 == GRIPPER)) & (dist < 0)
         depth = jnp.where(grip, -dist, 0.0)
         k = jnp.argmax(depth)
@@ -66,29 +88,29 @@ class MjxWorld:
         kind = jnp.where(other == TABLE, 2, jnp.where(other == target, 0, 1))
         return depth[k], jnp.where(depth[k] > 0, kind, -1).astype(jnp.int8)
 
-    def _n_contacts(self, d, target):
+    def _n_contacts(self, w, d, target):
         _, jnp, _ = _jax()
         if d._impl.contact.dist.shape[0] == 0:
             return jnp.zeros((), jnp.int32)
-        o1, o2, dist = self._owners(d)
+        o1, o2, dist = self._owners(w, d)
         hit = (((o1 == GRIPPER) & (o2 == target)) | ((o2 == GRIPPER) & (o1 == target))) & (dist < 0)
         return hit.sum()
 
-    def _collision_one(self, pos, quat, R, qj, ctrl, target, shift):
+    def _collision_one(self, w, pos, quat, R, qj, ctrl, target, shift):
         jax, jnp, _ = _jax()
         offsets = jnp.concatenate([jnp.zeros((1, 3)), jnp.repeat(jnp.eye(3), 2, axis=0) * jnp.tile(jnp.array([1.0, -1.0]), 3)[:, None]])
         def at(off):
-            d = self._place(pos + R @ (off * shift), quat, qj, ctrl)
-            return self._penetration(d, target)
+            d = self._place(w, pos + R @ (off * shift), quat, qj, ctrl)
+            return self._penetration(w, d, target)
         return jax.vmap(at)(offsets)
 
-    def _dynamic_one(self, rows, pos, quat, R, qj, c0, c1, target, max_speed, n_checks: int):
+    def _dynamic_one(self, w, rows, pos, quat, R, qj, c0, c1, target, max_speed, n_checks: int):
         jax, jnp, mjx = _jax()
         j = self.job
         body = jnp.asarray(j.object_bodies)[target]
         act = np.asarray(j.actuator_ids, np.int32)
-        d = self._place(pos, quat, qj, c0)
-        pen0, kind0 = self._penetration(d, target)
+        d = self._place(w, pos, quat, qj, c0)
+        pen0, kind0 = self._penetration(w, d, target)
         z0 = d.xpos[body, 2]
         keys = ("qpos", "qvel", "act", "qacc_warmstart", "time")
         saved = {k: getattr(d, k) for k in keys}
@@ -102,13 +124,13 @@ class MjxWorld:
             ctrl = d.ctrl.at[act].set(c0 + alpha * (c1 - c0)) if len(act) else d.ctrl
             d = d.replace(ctrl=ctrl, mocap_pos=d.mocap_pos.at[j.mocap_id].set(pos + jnp.array([0.0, 0.0, 1.0]) * lift),
                           xfrc_applied=jnp.zeros_like(d.xfrc_applied).at[body, :3].set(R @ force))
-            d = mjx.step(self.m, d)
+            d = mjx.step(w["m"], d)
             saved = {k: jnp.where(save, getattr(d, k), saved[k]) for k in keys}
             bad = (~jnp.all(jnp.isfinite(d.qpos)) | ~jnp.all(jnp.isfinite(d.qvel))
                    | (jnp.max(jnp.abs(d.qvel), initial=0.0) > max_speed))
             c = jnp.maximum(check, 0)
             on = check >= 0
-            outs = dict(contact=jnp.where(on, outs["contact"].at[c].set(self._n_contacts(d, target)), outs["contact"]),
+            outs = dict(contact=jnp.where(on, outs["contact"].at[c].set(self._n_contacts(w, d, target)), outs["contact"]),
                         unstable=jnp.where(on, outs["unstable"].at[c].set(bad), outs["unstable"]),
                         z=jnp.where(on, outs["z"].at[c].set(d.xpos[body, 2]), outs["z"]),
                         q=jnp.where(check == 0, d.qpos[np.asarray(j.qpos_adr, np.int32)][np.asarray(j.dof_joint, np.int32)], outs["q"]))
@@ -124,43 +146,49 @@ class MjxWorld:
         return min(self.chunk, 1 << max(n - 1, 0).bit_length())
 
     def _chunks(self, batch, fn):
-        """Run ``fn`` over fixed-size chunks (padded with the last grasp) and concatenate."""
+        """Run ``fn(world, *grasp arrays)`` over fixed-size chunks (padded with the last grasp) and concatenate."""
         _, jnp, _ = _jax()
         n = len(batch)
         size = self._size(n)
+        w = {"m": self.m, "d0": self.d0, "owner": self.owner}
         res = []
         for s in range(0, n, size):
             idx = np.minimum(np.arange(s, s + size), n - 1)
             b = batch.take(idx)
             args = tuple(jnp.asarray(x, jnp.float32) for x in (b.base_pos, b.base_quat, b.R, b.qj, b.ctrl_grasp))
-            out = fn(*args, jnp.asarray(b.target, jnp.int32))
+            out = fn(w, *args, jnp.asarray(b.target, jnp.int32))
             res.append(jax_to_np(out, min(size, n - s)))
         return {k: np.concatenate([r[k] for r in res]) for k in res[0]}
 
     def collision(self, batch, shift: float, progress=None) -> dict[str, np.ndarray]:
         jax, jnp, _ = _jax()
-        key = ("collision", self._size(len(batch)))
-        if key not in self._fns:
-            f = jax.vmap(lambda p, q, R, qj, c, t: self._collision_one(p, q, R, qj, c, t, shift))
-            self._fns[key] = jax.jit(lambda p, q, R, qj, c, t: dict(zip(("penetration", "collision_kind"), f(p, q, R, qj, c, t))))
-        return self._chunks(batch, self._fns[key])
+
+        def build():
+            f = jax.vmap(lambda w, p, q, R, qj, c, t: self._collision_one(w, p, q, R, qj, c, t, shift),
+                         in_axes=(None, 0, 0, 0, 0, 0, 0))
+            return jax.jit(lambda w, *a: dict(zip(("penetration", "collision_kind"), f(w, *a))))
+
+        key = (self._structure, "collision", self._size(len(batch)), float(shift))
+        return self._chunks(batch, _program(key, build))
 
     def dynamic(self, batch, schedule, max_speed: float) -> dict[str, np.ndarray]:
         jax, jnp, _ = _jax()
-        key = ("dynamic", schedule.n_steps, len(schedule.labels), self._size(len(batch)), float(max_speed))
         C = len(schedule.labels)
         rows = (jnp.asarray(schedule.alpha, jnp.float32), jnp.asarray(schedule.lift, jnp.float32),
                 jnp.asarray(schedule.force, jnp.float32), jnp.asarray(schedule.check, jnp.int32),
                 jnp.asarray(schedule.save), jnp.asarray(schedule.restore))
         c1 = jnp.asarray(batch.ctrl_closed, jnp.float32)
-        if key not in self._fns:
-            def one(rows, c1, p, q, R, qj, c0, t):
-                pen0, kind0, z0, o = self._dynamic_one(rows, p, q, R, qj, c0, c1, t, max_speed, C)
+
+        def build():
+            def one(w, rows, c1, p, q, R, qj, c0, t):
+                pen0, kind0, z0, o = self._dynamic_one(w, rows, p, q, R, qj, c0, c1, t, max_speed, C)
                 return {"penetration0": pen0, "collision_kind": kind0, "object_z0": z0, "n_contacts": o["contact"],
                         "unstable": o["unstable"], "object_z": o["z"], "q_after_close": o["q"]}
-            self._fns[key] = jax.jit(jax.vmap(one, in_axes=(None, None, 0, 0, 0, 0, 0, 0)))
-        f = self._fns[key]
-        out = self._chunks(batch, lambda *a: f(rows, c1, *a))
+            return jax.jit(jax.vmap(one, in_axes=(None, None, None, 0, 0, 0, 0, 0, 0)))
+
+        key = (self._structure, "dynamic", schedule.n_steps, C, self._size(len(batch)), float(max_speed))
+        f = _program(key, build)
+        out = self._chunks(batch, lambda w, *a: f(w, rows, c1, *a))
         out["contact"] = (out["n_contacts"] > 0).astype(np.int8)
         out["n_contacts"] = out["n_contacts"].astype(np.int16)
         return out
