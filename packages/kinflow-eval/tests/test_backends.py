@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from kinflow.core import GraspSet
 from kinflow.eval import EvalConfig, agreement, collision_check, lift_test
 
 LIFT = EvalConfig(close_steps=100, lift_steps=100, lift_check_every=50, lift_height=0.02)
@@ -66,16 +67,20 @@ def test_mjx_worlds_of_one_structure_share_a_program(helpers):
 
     grasps = _mixed_grasps(helpers, n=12, seed=3)
     small, large = helpers.box_scene(), helpers.box_scene(half=(0.05, 0.04, 0.07), mass=0.3)
+    # another object id too: names differ between the worlds (they must not split the cache)
+    box2 = large.objects[0].object.model_copy(update={"id": "another_box"})
+    large = large.model_copy(update={"objects": [large.objects[0].model_copy(update={"object": box2})]})
+    grasps2 = GraspSet(grasps.gripper, grasps.poses, grasps.dofs, ["another_box"] * len(grasps))
     _mjx._PROGRAMS.clear()
     _protocols._MJX_WORLDS.clear()
     first = collision_check(small, "franka", grasps, backend="mjx")
-    shared = collision_check(large, "franka", grasps, backend="mjx")
+    shared = collision_check(large, "franka", grasps2, backend="mjx")
     assert not np.array_equal(first.info["penetration"], shared.info["penetration"])  # the sizes matter
     assert len(_mjx._PROGRAMS) == 1 and len(_protocols._MJX_WORLDS) == 2
     _mjx._PROGRAMS.clear()
-    alone = collision_check(large, "franka", grasps, backend="mjx")
+    alone = collision_check(large, "franka", grasps2, backend="mjx")
     assert shared.reasons == alone.reasons
     np.testing.assert_array_equal(shared.info["penetration"], alone.info["penetration"])
-    cpu = collision_check(large, "franka", grasps, workers=1)
+    cpu = collision_check(large, "franka", grasps2, workers=1)
     assert agreement(cpu, shared) >= 0.95
     assert len(set(cpu.reasons)) >= 2

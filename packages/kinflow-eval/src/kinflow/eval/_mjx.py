@@ -36,6 +36,18 @@ def _program(key, build):
     return _PROGRAMS[key]
 
 
+def _structural(m, model):
+    """``m`` without the host-side fields that differ between worlds of one structure but that no
+    simulation step reads: names (object ids) and, without height fields, the copy of geom_rbound
+    that only height-field collisions use. They are static parts of the program cache key."""
+    names = {f.name: np.zeros_like(getattr(m, f.name)) for f in dataclasses.fields(m) if f.name.startswith("name_")
+             and isinstance(getattr(m, f.name), np.ndarray)}
+    m = m.replace(names=b"", **names)
+    if model.nhfield == 0:
+        m = m.replace(_impl=m._impl.replace(geom_rbound_hfield=np.zeros_like(m._impl.geom_rbound_hfield)))
+    return m
+
+
 @dataclasses.dataclass
 class MjxWorld:
     """A world on the device; its protocol programs are compiled once per world structure."""
@@ -46,18 +58,13 @@ class MjxWorld:
 
     def __post_init__(self):
         jax, jnp, mjx = _jax()
-        m = mjx.put_model(self.model, impl="jax")
-        if self.model.nhfield == 0:
-            # a host-side copy of geom_rbound that only height-field collisions read; it differs
-            # between objects of different sizes and would otherwise split the program cache
-            m = m.replace(_impl=m._impl.replace(geom_rbound_hfield=np.zeros_like(m._impl.geom_rbound_hfield)))
-        self.m = m
-        self.d0 = mjx.make_data(m)
+        self.m = _structural(mjx.put_model(self.model, impl="jax"), self.model)
+        self.d0 = mjx.make_data(self.m)
         self.owner = jnp.asarray(self.job.geom_owner, jnp.int32)
         j = self.job
         index = (j.base_qpos_adr, j.mocap_id, *(np.asarray(a, np.int64).tobytes() for a in
                  (j.qpos_adr, j.dof_joint, j.actuator_ids, j.object_bodies)))
-        self._structure = (jax.tree_util.tree_structure(m), index, len(j.geom_owner))
+        self._structure = (jax.tree_util.tree_structure(self.m), index, len(j.geom_owner))
 
     # ------------------------------------------------------------------ one world
     def _place(self, w, pos, quat, qj, ctrl):
