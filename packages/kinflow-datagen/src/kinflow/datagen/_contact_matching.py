@@ -204,23 +204,24 @@ def open_until_clear(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray
     n = len(T_obj_base)
     if n == 0 or cm.n == 0:
         return np.arange(n), np.asarray(dofs)
-    pad = np.minimum(np.arange(1 << (n - 1).bit_length()), n - 1)  # a power-of-two batch: few compilations
-    T = jnp.asarray(np.asarray(T_obj_base)[pad], jnp.float32)
+    T = np.asarray(T_obj_base, np.float32)
+    q_grasp = np.asarray(dofs, np.float32)
+    q_open = np.asarray(spec.q_open, np.float32)
     P = jnp.asarray(points, jnp.float32)
-    q_open = jnp.asarray(spec.q_open, jnp.float32)
-    q_grasp = jnp.asarray(np.asarray(dofs)[pad], jnp.float32)
     fn = _clearance_fn(spec)
     chosen = np.full(n, -1)
     out = np.asarray(dofs, np.float64).copy()
     for k in range(steps + 1):
-        s = k / steps
-        q = (1 - s) * q_grasp + s * q_open
-        d = np.asarray(fn(T, q, P))[:n]
-        new = (chosen < 0) & (d >= clearance)
-        out[new] = np.asarray(q)[:n][new]
-        chosen[new] = k
-        if (chosen >= 0).all():
+        rem = np.flatnonzero(chosen < 0)  # only the grasps not yet clear are checked again
+        if len(rem) == 0:
             break
+        pad = rem[np.minimum(np.arange(1 << (len(rem) - 1).bit_length()), len(rem) - 1)]  # power-of-two batch
+        s = k / steps
+        q = (1 - s) * q_grasp[pad] + s * q_open
+        d = np.asarray(fn(jnp.asarray(T[pad]), jnp.asarray(q), P))[: len(rem)]
+        new = d >= clearance
+        out[rem[new]] = q[: len(rem)][new]
+        chosen[rem[new]] = k
     keep = np.flatnonzero(chosen >= 0)
     return keep, out[keep]
 
