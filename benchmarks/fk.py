@@ -36,7 +36,11 @@ def pk_rates(spec, batch: int, compiled_cache: dict) -> tuple[float, float | Non
     import pytorch_kinematics as pk
     import torch
 
-    chain = pk.build_chain_from_urdf(spec.urdf_path.read_bytes()).to(dtype=torch.float32)
+    import contextlib
+    import io
+
+    with contextlib.redirect_stderr(io.StringIO()):  # its URDF parser warns about every named <collision>
+        chain = pk.build_chain_from_urdf(spec.urdf_path.read_bytes()).to(dtype=torch.float32)
     names = chain.get_joint_parameter_names()
     kin = kinematics(spec)
     qj = np.asarray(kin.joint_values(np.random.default_rng(0).uniform(spec.lower, spec.upper, (batch, spec.n_dofs))))
