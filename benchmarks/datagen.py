@@ -85,7 +85,7 @@ def main() -> None:
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
     print(machine())
-    objs = [o for o in procedural_objects(4 * a.objects, seed=0, kinds=KINDS)][: a.objects]
+    objs = procedural_objects(a.objects, seed=0, kinds=KINDS)
     base = GraspDataConfig()
     cfg = base.model_copy(update={"candidates_per_object": a.candidates,
                                   "contact": base.contact.model_copy(update={"seeds": a.candidates})})
@@ -102,6 +102,13 @@ def main() -> None:
             print(f"  {g:8s} candidates {s['candidates']:6d} stable {s['stable']:5d}  sampling {s['sample_per_s']:9.1f}/s  "
                   f"impulse {s['impulse_per_s']:8.1f}/s  validated {s['validated_per_s']:7.1f}/s "
                   f"(with compilation {s['validated_per_s_with_compile']:6.1f}/s)")
+    if a.backend == "both":
+        print("\nMJX ÷ CPU, steady state:")
+        for g, m in result["mjx"]["summary"].items():
+            c = result["cpu"]["summary"][g]
+            ratio = lambda k: f"{m[k] / c[k]:.2f}×" if c[k] else "–"  # noqa: E731
+            print(f"  {g:8s} sampling {ratio('sample_per_s')}  impulse {ratio('impulse_per_s')}  "
+                  f"validated {ratio('validated_per_s')}")
     if a.json:
         Path(a.json).write_text(json.dumps(result, indent=1))
 

@@ -8,6 +8,8 @@ Prints configurations/s and the ratio kinflow / pytorch_kinematics (torch.compil
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import sys
 import warnings
 from pathlib import Path
@@ -35,9 +37,6 @@ def kinflow_rate(spec, batch: int) -> float:
 def pk_rates(spec, batch: int, compiled_cache: dict) -> tuple[float, float | None]:
     import pytorch_kinematics as pk
     import torch
-
-    import contextlib
-    import io
 
     with contextlib.redirect_stderr(io.StringIO()):  # its URDF parser warns about every named <collision>
         chain = pk.build_chain_from_urdf(spec.urdf_path.read_bytes()).to(dtype=torch.float32)

@@ -15,6 +15,7 @@ import dataclasses
 import numpy as np
 
 from ._job import GRIPPER, TABLE
+from ._world import batch_bucket
 
 _PROGRAMS: dict = {}  # structure key → jitted program, shared by worlds
 _MAX_PROGRAMS = 32
@@ -64,7 +65,7 @@ class MjxWorld:
         j = self.job
         index = (j.base_qpos_adr, j.mocap_id, *(np.asarray(a, np.int64).tobytes() for a in
                  (j.qpos_adr, j.dof_joint, j.actuator_ids, j.object_bodies)))
-        self._structure = (jax.tree_util.tree_structure(self.m), index, len(j.geom_owner))
+        self._structure = (jax.tree_util.tree_structure(self.m), index)
 
     # ------------------------------------------------------------------ one world
     def _place(self, w, pos, quat, qj, ctrl):
@@ -148,9 +149,9 @@ class MjxWorld:
 
     # ------------------------------------------------------------------ batched
     def _size(self, n: int) -> int:
-        """The compiled batch size for ``n`` grasps: the chunk, or the next power of two below it, so
-        grasp sets of many different sizes (one per object in data generation) share a few programs."""
-        return min(self.chunk, 1 << max(n - 1, 0).bit_length())
+        """The compiled batch size for ``n`` grasps: the power of two at or above ``n``, capped by the
+        chunk, so grasp sets of many sizes (one per object in data generation) share a few programs."""
+        return min(self.chunk, batch_bucket(n))
 
     def _chunks(self, batch, fn):
         """Run ``fn(world, *grasp arrays)`` over fixed-size chunks (padded with the last grasp) and concatenate."""

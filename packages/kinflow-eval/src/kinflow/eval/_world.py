@@ -83,6 +83,12 @@ def ctrl_matrix(model: mujoco.MjModel, spec: GripperSpec) -> np.ndarray:
     return GripperHandle.find(model, spec).ctrl_from_dofs
 
 
+def batch_bucket(n: int) -> int:
+    """The power of two at or above ``n`` (1 for ``n`` ≤ 1): JAX then compiles a few batch shapes,
+    not one per grasp count."""
+    return 1 << max(n - 1, 0).bit_length()
+
+
 def grasp_batch(job: WorldJob, model: mujoco.MjModel, spec: GripperSpec, grasps: GraspSet, targets: np.ndarray,
                 dofs: np.ndarray | None = None) -> GraspBatch:
     """Per-grasp arrays for ``job`` (``dofs`` overrides the grasps' DoF vectors, e.g. q_open)."""
@@ -90,7 +96,7 @@ def grasp_batch(job: WorldJob, model: mujoco.MjModel, spec: GripperSpec, grasps:
     q = grasps.dofs if dofs is None else np.broadcast_to(np.asarray(dofs, float), grasps.dofs.shape)
     n = len(grasps)
     kin = kinematics(spec)
-    pad = 1 << max(0, (n - 1).bit_length())  # power-of-two batches: JAX compiles a few shapes, not one per N
+    pad = batch_bucket(n)
     qp = np.zeros((pad, q.shape[1]), np.float32)
     qp[:n] = q
     qj = np.asarray(kin.joint_values(qp), dtype=float)[:n].reshape(n, len(kin.joint_names))
