@@ -82,6 +82,7 @@ def main() -> None:
     ap.add_argument("--candidates", type=int, default=512, help="candidates per object (contact-matching seeds)")
     ap.add_argument("--quick", action="store_true", help="EvalConfig.quick() step counts (not the reference)")
     ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--mjx-solver", default=None, help="ITERATIONS/LS_ITERATIONS caps for MJX (default: the config's)")
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
     print(machine())
@@ -90,6 +91,9 @@ def main() -> None:
     cfg = base.model_copy(update={"candidates_per_object": a.candidates,
                                   "contact": base.contact.model_copy(update={"seeds": a.candidates})})
     ecfg = EvalConfig.quick() if a.quick else EvalConfig()
+    if a.mjx_solver:
+        it, ls = (int(v) for v in a.mjx_solver.split("/"))
+        ecfg = ecfg.model_copy(update={"mjx_iterations": it, "mjx_ls_iterations": ls})
     backends = ("cpu", "mjx") if a.backend == "both" else (a.backend,)
     result = {"machine": machine(), "args": vars(a)}
     for b in backends:

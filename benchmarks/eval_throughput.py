@@ -182,9 +182,13 @@ def main() -> None:
     ap.add_argument("--agreement", type=int, default=0, help="grasps to compare CPU vs MJX verdicts on (0: skip)")
     ap.add_argument("--quick", action="store_true", help="EvalConfig.quick() step counts (not the reference)")
     ap.add_argument("--mesh", default=None, help="a mesh file to grasp instead of the capsule (e.g. a YCB V-HACD STL)")
+    ap.add_argument("--mjx-solver", default=None,
+                    help="comma-separated ITERATIONS/LS_ITERATIONS caps for MJX, each measured (default: the config's)")
     args = ap.parse_args()
     cfg = EvalConfig.quick() if args.quick else EvalConfig()
     workers = args.workers or default_workers()
+    solvers = ([tuple(int(v) for v in x.split("/")) for x in args.mjx_solver.split(",")] if args.mjx_solver
+               else [(cfg.mjx_iterations or cfg.iterations, cfg.mjx_ls_iterations or cfg.ls_iterations)])
     print(f"# eval throughput — {machine()}; CPU workers {workers}; config {'quick' if args.quick else 'reference'}; "
           f"object {args.mesh or 'capsule'}")
     print("| gripper | protocol | steps/grasp | backend | grasps/s | bare mj_step limit | ratio | held | agreement |")
@@ -216,19 +220,25 @@ def main() -> None:
                       f"{cpu_res.success.mean():.2f} | |", flush=True)
             if args.backend in ("mjx", "both"):
                 g = gs.subset(np.arange(n_mjx))
-                t = time.perf_counter()
-                FNS[proto](scene, spec, g, cfg, backend="mjx", chunk_size=n_mjx)
-                compile_s = time.perf_counter() - t
-                t = time.perf_counter()
-                res = FNS[proto](scene, spec, g, cfg, backend="mjx", chunk_size=n_mjx)
-                rate = n_mjx / (time.perf_counter() - t)
-                agree = ""
+                ref = None
                 if args.agreement and args.backend == "both":
-                    k = args.agreement
-                    a = FNS[proto](scene, spec, gs.subset(np.arange(k)), cfg, workers=workers)
-                    agree = f"{agreement(a, res.subset(np.arange(k)) if k <= n_mjx else FNS[proto](scene, spec, gs.subset(np.arange(k)), cfg, backend='mjx', chunk_size=n_mjx)):.3f} (n={k})"
-                print(f"| {name} | {proto} | {T} | mjx batch {n_mjx} (first call {compile_s:.0f} s) | {rate:.1f} | | | "
-                      f"{res.success.mean():.2f} | {agree} |", flush=True)
+                    ref = FNS[proto](scene, spec, gs.subset(np.arange(args.agreement)), cfg, workers=workers)
+                for it, ls in solvers:
+                    mcfg = cfg.model_copy(update={"mjx_iterations": it, "mjx_ls_iterations": ls})
+                    t = time.perf_counter()
+                    FNS[proto](scene, spec, g, mcfg, backend="mjx", chunk_size=n_mjx)
+                    compile_s = time.perf_counter() - t
+                    t = time.perf_counter()
+                    res = FNS[proto](scene, spec, g, mcfg, backend="mjx", chunk_size=n_mjx)
+                    rate = n_mjx / (time.perf_counter() - t)
+                    agree = ""
+                    if ref is not None:
+                        k = args.agreement
+                        other = (res.subset(np.arange(k)) if k <= n_mjx else
+                                 FNS[proto](scene, spec, gs.subset(np.arange(k)), mcfg, backend="mjx", chunk_size=n_mjx))
+                        agree = f"{agreement(ref, other):.3f} (n={k})"
+                    print(f"| {name} | {proto} | {T} | mjx batch {n_mjx}, solver {it}/{ls} (first call {compile_s:.0f} s) "
+                          f"| {rate:.1f} | | | {res.success.mean():.2f} | {agree} |", flush=True)
     shutdown_pool()
 
 

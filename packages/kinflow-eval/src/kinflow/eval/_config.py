@@ -52,6 +52,12 @@ class EvalConfig(BaseModel):
     timestep: float = Field(0.001, gt=0)
     impratio: float = Field(3.0, gt=0)
     noslip_iterations: int = Field(3, ge=0, description="CPU only: MJX has no noslip solver and uses 0")
+    iterations: int = Field(100, ge=1, description="constraint-solver iterations (MuJoCo's default)")
+    ls_iterations: int = Field(50, ge=1, description="line-search iterations (MuJoCo's default)")
+    mjx_iterations: int | None = Field(
+        None, ge=1, description="MJX only; None: `iterations`. Under vmap a batch iterates until its slowest world "
+                                "converges, so GPU throughput scales with this cap (kinflow)")
+    mjx_ls_iterations: int | None = Field(None, ge=1, description="MJX only; None: `ls_iterations` (kinflow)")
     max_speed: float = Field(100.0, gt=0, description="m/s or rad/s; faster is 'sim_unstable' (kinflow)")
 
     @property

@@ -32,6 +32,8 @@ class SimOptions:
     cone: str = "elliptic"
     impratio: float = 3.0
     noslip_iterations: int = 3
+    iterations: int = 100
+    ls_iterations: int = 50
     gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
     weld_solref: tuple[float, float] = (0.01, 1.0)
 
@@ -153,7 +155,8 @@ def model_xml(spec: GripperSpec | None, *, options: SimOptions = SimOptions(),
     ET.SubElement(root, "compiler", angle="radian", autolimits="true", inertiafromgeom="auto")
     ET.SubElement(root, "option", timestep=f"{options.timestep:g}", integrator=options.integrator,
                   cone=options.cone, impratio=f"{options.impratio:g}",
-                  noslip_iterations=str(options.noslip_iterations), gravity=_fmt(options.gravity))
+                  noslip_iterations=str(options.noslip_iterations), iterations=str(options.iterations),
+                  ls_iterations=str(options.ls_iterations), gravity=_fmt(options.gravity))
     size = ET.SubElement(root, "size")
     size.set("memory", "64M")
     if assets:

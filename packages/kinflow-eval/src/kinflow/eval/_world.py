@@ -52,7 +52,10 @@ def target_ids(scene: SceneSpec, grasps: GraspSet) -> np.ndarray:
 
 
 def sim_options(cfg, *, gravity: bool, mjx: bool = False) -> SimOptions:
+    iterations = (cfg.mjx_iterations or cfg.iterations) if mjx else cfg.iterations
+    ls_iterations = (cfg.mjx_ls_iterations or cfg.ls_iterations) if mjx else cfg.ls_iterations
     return SimOptions(timestep=cfg.timestep, impratio=cfg.impratio, noslip_iterations=0 if mjx else cfg.noslip_iterations,
+                      iterations=iterations, ls_iterations=ls_iterations,
                       gravity=(0.0, 0.0, -cfg.gravity if gravity else 0.0))
 
 
