@@ -84,3 +84,18 @@ def test_mjx_worlds_of_one_structure_share_a_program(helpers):
     cpu = collision_check(large, "franka", grasps2, workers=1)
     assert agreement(cpu, shared) >= 0.95
     assert len(set(cpu.reasons)) >= 2
+
+
+def test_solver_caps_reach_each_backends_model(helpers):
+    """MJX worlds carry the MJX solver caps, CPU worlds MuJoCo's (the reference's) iterations."""
+    from kinflow.core import registry
+    from kinflow.eval._world import build_job, sim_options
+
+    spec = registry.get("franka")
+    cfg = EvalConfig(mjx_iterations=7, mjx_ls_iterations=3)
+    opts = {"cpu": sim_options(cfg, gravity=True), "mjx": sim_options(cfg, gravity=True, mjx=True)}
+    models = {k: build_job(helpers.box_scene(), spec, options=o)[1] for k, o in opts.items()}
+    assert (models["cpu"].opt.iterations, models["cpu"].opt.ls_iterations, models["cpu"].opt.noslip_iterations) == (100, 50, 3)
+    assert (models["mjx"].opt.iterations, models["mjx"].opt.ls_iterations, models["mjx"].opt.noslip_iterations) == (7, 3, 0)
+    uncapped = sim_options(EvalConfig(mjx_iterations=None, mjx_ls_iterations=None), gravity=True, mjx=True)
+    assert (uncapped.iterations, uncapped.ls_iterations) == (100, 50)

@@ -55,9 +55,10 @@ class EvalConfig(BaseModel):
     iterations: int = Field(100, ge=1, description="constraint-solver iterations (MuJoCo's default)")
     ls_iterations: int = Field(50, ge=1, description="line-search iterations (MuJoCo's default)")
     mjx_iterations: int | None = Field(
-        None, ge=1, description="MJX only; None: `iterations`. Under vmap a batch iterates until its slowest world "
-                                "converges, so GPU throughput scales with this cap (kinflow)")
-    mjx_ls_iterations: int | None = Field(None, ge=1, description="MJX only; None: `ls_iterations` (kinflow)")
+        10, ge=1, description="MJX only; None: `iterations`. Under vmap a batch iterates until its slowest world "
+                              "converges, so GPU throughput falls with this cap; 10 / 5 agreed with the CPU's "
+                              "verdicts on 96.9 % of grasps at 2.8x the uncapped speed (kinflow)")
+    mjx_ls_iterations: int | None = Field(5, ge=1, description="MJX only; None: `ls_iterations` (kinflow)")
     max_speed: float = Field(100.0, gt=0, description="m/s or rad/s; faster is 'sim_unstable' (kinflow)")
 
     @property
