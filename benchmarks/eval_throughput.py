@@ -182,6 +182,8 @@ def main() -> None:
     ap.add_argument("--agreement", type=int, default=0, help="grasps to compare CPU vs MJX verdicts on (0: skip)")
     ap.add_argument("--quick", action="store_true", help="EvalConfig.quick() step counts (not the reference)")
     ap.add_argument("--mesh", default=None, help="a mesh file to grasp instead of the capsule (e.g. a YCB V-HACD STL)")
+    ap.add_argument("--early-exit", action="store_true",
+                    help="stop simulating a grasp once its verdict is known (both backends; default: every step)")
     ap.add_argument("--mjx-solver", default=None,
                     help="comma-separated ITERATIONS/LS_ITERATIONS caps for MJX, each measured (default: the config's)")
     args = ap.parse_args()
@@ -203,7 +205,7 @@ def main() -> None:
             close = cfg.resolved_close_steps(spec)
             T = {"impulse": impulse_schedule(cfg, close).n_steps, "lift": lift_schedule(cfg, close).n_steps,
                  "collision": 0}[proto]
-            kw = {} if proto == "collision" else {"early_exit": False}
+            kw = {} if proto == "collision" else {"early_exit": args.early_exit}
             cpu_res = None
             if args.backend in ("cpu", "both"):
                 g = gs.subset(np.arange(n_cpu))
@@ -226,16 +228,16 @@ def main() -> None:
                 for it, ls in solvers:
                     mcfg = cfg.model_copy(update={"mjx_iterations": it, "mjx_ls_iterations": ls})
                     t = time.perf_counter()
-                    FNS[proto](scene, spec, g, mcfg, backend="mjx", chunk_size=n_mjx)
+                    FNS[proto](scene, spec, g, mcfg, backend="mjx", chunk_size=n_mjx, **kw)
                     compile_s = time.perf_counter() - t
                     t = time.perf_counter()
-                    res = FNS[proto](scene, spec, g, mcfg, backend="mjx", chunk_size=n_mjx)
+                    res = FNS[proto](scene, spec, g, mcfg, backend="mjx", chunk_size=n_mjx, **kw)
                     rate = n_mjx / (time.perf_counter() - t)
                     agree = ""
                     if ref is not None:
                         k = args.agreement
                         other = (res.subset(np.arange(k)) if k <= n_mjx else
-                                 FNS[proto](scene, spec, gs.subset(np.arange(k)), mcfg, backend="mjx", chunk_size=n_mjx))
+                                 FNS[proto](scene, spec, gs.subset(np.arange(k)), mcfg, backend="mjx", chunk_size=n_mjx, **kw))
                         agree = f"{agreement(ref, other):.3f} (n={k})"
                     print(f"| {name} | {proto} | {T} | mjx batch {n_mjx}, solver {it}/{ls} (first call {compile_s:.0f} s) "
                           f"| {rate:.1f} | | | {res.success.mean():.2f} | {agree} |", flush=True)

@@ -99,3 +99,29 @@ def test_solver_caps_reach_each_backends_model(helpers):
     assert (models["mjx"].opt.iterations, models["mjx"].opt.ls_iterations, models["mjx"].opt.noslip_iterations) == (7, 3, 0)
     uncapped = sim_options(EvalConfig(mjx_iterations=None, mjx_ls_iterations=None), gravity=True, mjx=True)
     assert (uncapped.iterations, uncapped.ls_iterations) == (100, 50)
+
+
+@pytest.mark.slow
+def test_mjx_early_exit_matches_the_full_schedule(helpers):
+    """Slots refilled as grasps are decided give the verdicts of running every grasp to the end, in
+    fewer world-steps; rejected and failed grasps read the same as on the CPU."""
+    from kinflow.eval import _protocols, impulse_test
+
+    cfg = EvalConfig.quick()
+    scene = helpers.box_scene()
+    grasps = _mixed_grasps(helpers, n=10, seed=4)
+    _protocols._MJX_WORLDS.clear()
+    full = impulse_test(scene, "franka", grasps, cfg, backend="mjx", chunk_size=4, early_exit=False)
+    (world,) = _protocols._MJX_WORLDS.values()
+    steps_full = world.steps_simulated
+    early = impulse_test(scene, "franka", grasps, cfg, backend="mjx", chunk_size=4)
+    steps_early = world.steps_simulated - steps_full
+    assert len(set(full.reasons)) == 3
+    assert early.reasons == full.reasons
+    assert steps_early < 0.8 * steps_full, (steps_early, steps_full)
+    same = early.success
+    np.testing.assert_allclose(early.info["object_z"][same], full.info["object_z"][same], atol=2e-3)
+    np.testing.assert_array_equal(early.info["decided_at"], full.info["decided_at"])
+    cpu = impulse_test(scene, "franka", grasps, cfg, workers=1)
+    assert agreement(cpu, early) >= 0.9
+    np.testing.assert_array_equal(np.isnan(early.info["object_z"]), np.isnan(cpu.info["object_z"]))

@@ -76,7 +76,11 @@ def _run(kind, items, backend, cfg, *, schedule=None, workers=None, chunk_size=N
         progress(0, total)
     for job, model, batch in items:
         w = _mjx_world(job, model, chunk)
-        out.append(w.collision(batch, cfg.collision_shift) if kind == "collision" else w.dynamic(batch, schedule, cfg.max_speed))
+        if kind == "collision":
+            out.append(w.collision(batch, cfg.collision_shift))
+        else:
+            reject = cfg.collision_tolerance if cfg.reject_initial_collision and early_exit else None
+            out.append(w.dynamic(batch, schedule, cfg.max_speed, early_exit=early_exit, reject_tol=reject))
         done += len(batch)
         if progress:
             progress(done, total)
