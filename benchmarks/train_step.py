@@ -58,6 +58,7 @@ def main():
     ap.add_argument("--tiny", action="store_true", help="tiny model (CPU smoke run)")
     ap.add_argument("--sample-gripper", default="shadow")
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--sample-only", action="store_true", help="skip the training step (random weights)")
     args = ap.parse_args()
     print(f"machine: {machine()}")
     names = [n for n in ("franka", "viperx", "dexee", "allegro", "shadow") if n in registry]
@@ -75,6 +76,8 @@ def main():
     batch["grippers"]["dummy"] = (batch["grippers"][names[-1]][0], batch["grippers"][names[-1]][1],
                                   jnp.zeros((1, args.grasps, 0), jnp.float32))
     key = jax.random.PRNGKey(0)
+    if args.sample_only:
+        return sample(eqx.combine(params, static), cfg, batch, args, key)
     t0 = time.perf_counter()
     out = step(params, opt, batch, key)
     jax.block_until_ready(out[2])
@@ -91,7 +94,11 @@ def main():
     print(f"train step: {step_s:.3f} s (ratio to reference {REF['step_s'] / step_s:.2f}x faster), "
           f"peak {gb:.1f} GB (reference {REF['step_gb']} GB: {REF['step_gb'] / max(gb, 1e-9):.1f}x less), "
           f"first call incl. compile {compile_s:.0f} s (reference {REF['compile_s']:.0f} s)")
-    net = eqx.combine(p, static)
+    sample(eqx.combine(p, static), cfg, batch, args, key)
+
+
+def sample(net, cfg, batch, args, key):
+    """20-step sampling of 100 grasps of one gripper, without and with collision guidance."""
     g = args.sample_gripper
     pts = batch["points"][0]
     for cg in (False, True):

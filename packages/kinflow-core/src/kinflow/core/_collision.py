@@ -47,19 +47,26 @@ class CollisionModel:
         R, t = self.geom_frames(q)
         Rs = T_scene_base[:3, :3] @ R  # (P, 3, 3)
         ts = jnp.einsum("ij,pj->pi", T_scene_base[:3, :3], t) + T_scene_base[:3, 3]
-        local = jnp.einsum("pji,npj->npi", Rs, points[:, None, :] - ts[None])  # (N, P, 3)
-        size = jnp.asarray(self.size.astype(local.dtype))
-        # box
-        d = jnp.abs(local) - size[None]
-        outside = jnp.linalg.norm(jnp.maximum(d, 0.0) + 1e-12, axis=-1)
-        box = outside + jnp.minimum(jnp.max(d, axis=-1), 0.0)
-        # sphere
-        sph = _safe_norm(local) - size[None, :, 0]
-        # capsule along z
-        zc = jnp.clip(local[..., 2], -size[None, :, 1], size[None, :, 1])
-        cap = _safe_norm(local - jnp.stack([jnp.zeros_like(zc), jnp.zeros_like(zc), zc], -1)) - size[None, :, 0]
-        kind = jnp.asarray(self.kind)[None]
-        return jnp.where(kind == KIND_BOX, box, jnp.where(kind == KIND_SPHERE, sph, cap))
+        size = jnp.asarray(self.size.astype(Rs.dtype))
+        kinds = np.asarray(self.kind)
+
+        def of_kind(k, idx=None):  # points in the frames of the primitives ``idx`` (all: None), one kind
+            R_, t_, s_ = (Rs, ts, size) if idx is None else (Rs[idx], ts[idx], size[idx])
+            return _distance(k, jnp.einsum("pji,npj->npi", R_, points[:, None, :] - t_[None]), s_)
+
+        if len(kinds) == 0:
+            return jnp.zeros((points.shape[0], 0), Rs.dtype)
+        if np.all(kinds == kinds[0]):
+            return of_kind(int(kinds[0]))
+        # each kind's formula only on its own primitives (the kinds are static), then back in order
+        parts, order = [], []
+        for k in (KIND_BOX, KIND_SPHERE, KIND_CAPSULE):
+            idx = np.flatnonzero(kinds == k).astype(np.int32)
+            if len(idx):
+                parts.append(of_kind(k, idx))
+                order.append(idx)
+        inverse = np.argsort(np.concatenate(order)).astype(np.int32)
+        return jnp.concatenate(parts, axis=1)[:, inverse]
 
     def lowest_points(self, T_scene_base: Float[Array, "4 4"], q: Float[Array, "dof"]) -> Float[Array, "P"]:
         """Lowest scene-frame z reached by each primitive (box Σ|R_zi|e_i below its centre, capsule
@@ -86,6 +93,19 @@ class CollisionModel:
 
 def _safe_norm(x):
     return jnp.sqrt(jnp.sum(x * x, axis=-1) + 1e-12)
+
+
+def _distance(kind: int, local, size):
+    """Signed distance of points ``local`` (N, P, 3), in each primitive's frame, to P primitives of one kind."""
+    if kind == KIND_BOX:
+        d = jnp.abs(local) - size[None]
+        outside = jnp.linalg.norm(jnp.maximum(d, 0.0) + 1e-12, axis=-1)
+        return outside + jnp.minimum(jnp.max(d, axis=-1), 0.0)
+    if kind == KIND_SPHERE:
+        return _safe_norm(local) - size[None, :, 0]
+    # capsule along z
+    zc = jnp.clip(local[..., 2], -size[None, :, 1], size[None, :, 1])
+    return _safe_norm(local - jnp.stack([jnp.zeros_like(zc), jnp.zeros_like(zc), zc], -1)) - size[None, :, 0]
 
 
 def collision_model(spec) -> CollisionModel:

@@ -98,19 +98,24 @@ def collision_correction(cost: Callable[[GraspState], jnp.ndarray], *, start: fl
         return g / jnp.sqrt(jnp.sum(g * g) + 1e-20)
 
     def corr(x: GraspState, t):
+        # ``t`` is shared by the batch (vmap it with in_axes None): before ``start`` the gradient steps
+        # are skipped, not computed and masked
+        return jax.lax.cond(t >= start, lambda x: steps(x, t), lambda x: x, x)
+
+    def steps(x: GraspState, t):
         def one(x, _):
             def c(dw, dp, du):
                 return cost(GraspState(so3_exp(dw) @ x.R, x.p + dp, jnp.clip(x.u + du, -1, 1)))
 
             z3 = jnp.zeros_like(x.p)
             val, (gw, gp, gu) = jax.value_and_grad(c, argnums=(0, 1, 2))(z3, z3, jnp.zeros_like(x.u))
-            on = jnp.asarray((t >= start) & (val > 0), x.p.dtype)
+            on = jnp.asarray(val > 0, x.p.dtype)
             dw, dp, du = -on * lr_rot * unit(gw), -on * lr * unit(gp), -on * lr_joint * unit(gu)
             return GraspState(so3_exp(dw) @ x.R, x.p + dp, jnp.clip(x.u + du, -1, 1)), None
 
         x, _ = jax.lax.scan(one, x, None, length=iters)
         if depth_below is not None:
-            lift = jnp.where(t >= start, jax.nn.relu(depth_below(x)), 0.0)
+            lift = jax.nn.relu(depth_below(x))
             x = GraspState(x.R, x.p.at[2].add(lift), x.u)
         return x
 
