@@ -38,3 +38,8 @@ def machine() -> str:
     except Exception:
         kind = "?"
     return f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, jax device: {kind}"
+
+
+def solver_caps(text: str) -> list[tuple[int, int]]:
+    """``"10/5,4/4"`` → [(10, 5), (4, 4)]: MJX solver iterations / line-search iterations."""
+    return [tuple(int(v) for v in x.split("/")) for x in text.split(",")]

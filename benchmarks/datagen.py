@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import machine  # noqa: E402
+from _common import machine, solver_caps  # noqa: E402
 from kinflow.core import GraspSet, registry  # noqa: E402
 from kinflow.datagen import procedural_objects  # noqa: E402
 from kinflow.datagen._grasp_data import GraspDataConfig, sample_candidates  # noqa: E402
@@ -92,7 +92,7 @@ def main() -> None:
                                   "contact": base.contact.model_copy(update={"seeds": a.candidates})})
     ecfg = EvalConfig.quick() if a.quick else EvalConfig()
     if a.mjx_solver:
-        it, ls = (int(v) for v in a.mjx_solver.split("/"))
+        ((it, ls),) = solver_caps(a.mjx_solver)
         ecfg = ecfg.model_copy(update={"mjx_iterations": it, "mjx_ls_iterations": ls})
     backends = ("cpu", "mjx") if a.backend == "both" else (a.backend,)
     result = {"machine": machine(), "args": vars(a)}

@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import machine  # noqa: E402
+from _common import machine, solver_caps  # noqa: E402
 from kinflow.core import (  # noqa: E402
     GraspSet,
     ObjectSpec,
@@ -189,8 +189,8 @@ def main() -> None:
     args = ap.parse_args()
     cfg = EvalConfig.quick() if args.quick else EvalConfig()
     workers = args.workers or default_workers()
-    solvers = ([tuple(int(v) for v in x.split("/")) for x in args.mjx_solver.split(",")] if args.mjx_solver
-               else [(cfg.mjx_iterations or cfg.iterations, cfg.mjx_ls_iterations or cfg.ls_iterations)])
+    mjx_opts = sim_options(cfg, gravity=False, mjx=True)
+    solvers = solver_caps(args.mjx_solver) if args.mjx_solver else [(mjx_opts.iterations, mjx_opts.ls_iterations)]
     print(f"# eval throughput — {machine()}; CPU workers {workers}; config {'quick' if args.quick else 'reference'}; "
           f"object {args.mesh or 'capsule'}")
     print("| gripper | protocol | steps/grasp | backend | grasps/s | bare mj_step limit | ratio | held | agreement |")

@@ -56,8 +56,8 @@ class EvalConfig(BaseModel):
     ls_iterations: int = Field(50, ge=1, description="line-search iterations (MuJoCo's default)")
     mjx_iterations: int | None = Field(
         10, ge=1, description="MJX only; None: `iterations`. Under vmap a batch iterates until its slowest world "
-                              "converges, so GPU throughput falls with this cap; 10 / 5 agreed with the CPU's "
-                              "verdicts on 96.9 % of grasps at 2.8x the uncapped speed (kinflow)")
+                              "converges: a lower cap is faster on a GPU. 10 / 5 agreed with the CPU's verdicts "
+                              "on 96.9 % of grasps at 2.8x the uncapped speed (kinflow)")
     mjx_ls_iterations: int | None = Field(5, ge=1, description="MJX only; None: `ls_iterations` (kinflow)")
     max_speed: float = Field(100.0, gt=0, description="m/s or rad/s; faster is 'sim_unstable' (kinflow)")
 

@@ -1,7 +1,8 @@
 """MJX backend: the same schedule as the CPU backend, for one world, vmapped over grasps and jitted.
 
 ``mjx.put_model`` runs once per world; one step call site sits inside a ``jax.lax.scan`` over the
-schedule's rows. The device model and data are arguments of the compiled programs, not constants
+schedule's rows (with early exit: over blocks of rows, each batch slot at its own row, grasps
+entering and leaving slots between blocks). The device model and data are arguments of the compiled programs, not constants
 in them, so worlds of the same structure (the same geoms, bodies and joints, only sizes, masses or
 poses differing — e.g. every box object of a dataset) share one program per (protocol schedule,
 batch size). MJX has no noslip solver: its worlds are built with ``noslip_iterations=0`` (the CPU
@@ -19,6 +20,21 @@ from ._world import batch_bucket
 
 _PROGRAMS: dict = {}  # structure key → jitted program, shared by worlds
 _MAX_PROGRAMS = 32
+
+
+def _rows(schedule):
+    """A schedule's per-step inputs as device arrays, in the order ``MjxWorld._step`` reads a row."""
+    _, jnp, _ = _jax()
+    return (jnp.asarray(schedule.alpha, jnp.float32), jnp.asarray(schedule.lift, jnp.float32),
+            jnp.asarray(schedule.force, jnp.float32), jnp.asarray(schedule.check, jnp.int32),
+            jnp.asarray(schedule.save), jnp.asarray(schedule.restore))
+
+
+def _grasp_args(b) -> tuple:
+    """A batch's per-grasp arrays as program arguments: base pose, rotation, joints, targets, object."""
+    _, jnp, _ = _jax()
+    return (*(jnp.asarray(x, jnp.float32) for x in (b.base_pos, b.base_quat, b.R, b.qj, b.ctrl_grasp)),
+            jnp.asarray(b.target, jnp.int32))
 
 
 def _jax():
@@ -181,8 +197,7 @@ class MjxWorld:
         for s in range(0, n, size):
             idx = np.minimum(np.arange(s, s + size), n - 1)
             b = batch.take(idx)
-            args = tuple(jnp.asarray(x, jnp.float32) for x in (b.base_pos, b.base_quat, b.R, b.qj, b.ctrl_grasp))
-            out = fn(w, *args, jnp.asarray(b.target, jnp.int32))
+            out = fn(w, *_grasp_args(b))
             res.append(jax_to_np(out, min(size, n - s)))
         return {k: np.concatenate([r[k] for r in res]) for k in res[0]}
 
@@ -212,9 +227,7 @@ class MjxWorld:
             return self._dynamic_queue(batch, schedule, max_speed, reject_tol)
         jax, jnp, _ = _jax()
         C = len(schedule.labels)
-        rows = (jnp.asarray(schedule.alpha, jnp.float32), jnp.asarray(schedule.lift, jnp.float32),
-                jnp.asarray(schedule.force, jnp.float32), jnp.asarray(schedule.check, jnp.int32),
-                jnp.asarray(schedule.save), jnp.asarray(schedule.restore))
+        rows = _rows(schedule)
         c1 = jnp.asarray(batch.ctrl_closed, jnp.float32)
 
         def build():
@@ -227,7 +240,8 @@ class MjxWorld:
         key = (self._structure, "dynamic", schedule.n_steps, C, self._size(len(batch)), float(max_speed))
         f = _program(key, build)
         out = self._chunks(batch, lambda w, *a: f(w, rows, c1, *a))
-        self.steps_simulated += self._size(len(batch)) * schedule.n_steps * -(-len(batch) // self._size(len(batch)))
+        size = self._size(len(batch))
+        self.steps_simulated += size * schedule.n_steps * -(-len(batch) // size)  # every chunk runs every row
         return _finish(out)
 
     def _dynamic_queue(self, batch, schedule, max_speed: float, reject_tol: float | None) -> dict[str, np.ndarray]:
@@ -236,9 +250,7 @@ class MjxWorld:
         # slots: the power of two at or below n (capped by the chunk): none start as padding, and the
         # grasps beyond take slots as others are decided
         B = min(self.chunk, 1 << (n.bit_length() - 1))
-        tables = (jnp.asarray(schedule.alpha, jnp.float32), jnp.asarray(schedule.lift, jnp.float32),
-                  jnp.asarray(schedule.force, jnp.float32), jnp.asarray(schedule.check, jnp.int32),
-                  jnp.asarray(schedule.save), jnp.asarray(schedule.restore))
+        tables = _rows(schedule)
         c1 = jnp.asarray(batch.ctrl_closed, jnp.float32)
 
         def slot_of(w, p, q, R, qj, c0, t):
@@ -293,9 +305,7 @@ class MjxWorld:
                 free = free[: len(take)]
                 idx = np.zeros(B, np.int64)
                 idx[free] = take
-                g = batch.take(idx)
-                args = (*(jnp.asarray(x, jnp.float32) for x in (g.base_pos, g.base_quat, g.R, g.qj, g.ctrl_grasp)),
-                        jnp.asarray(g.target, jnp.int32))
+                args = _grasp_args(batch.take(idx))
                 if slots is None:
                     slots, first = init(w, *args)
                 else:
