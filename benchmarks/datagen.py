@@ -39,13 +39,30 @@ def _timed(fn):
     return out, time.perf_counter() - t
 
 
-def run_gripper(name: str, objects, cfg: GraspDataConfig, ecfg: EvalConfig, backend: str, workers: int | None) -> list[dict]:
+def _profiled(fn, top: int = 25):
+    """``fn()`` under cProfile; prints the ``top`` entries by cumulative time."""
+    import cProfile
+    import pstats
+
+    pr = cProfile.Profile()
+    pr.enable()
+    try:
+        return fn()
+    finally:
+        pr.disable()
+        pstats.Stats(pr).sort_stats("cumulative").print_stats(top)
+
+
+def run_gripper(name: str, objects, cfg: GraspDataConfig, ecfg: EvalConfig, backend: str, workers: int | None,
+                profile: bool = False) -> list[dict]:
     spec = registry.get(name)
     rows = []
     for k, obj in enumerate(objects):
         for rep, seed in enumerate((k, 1000 + k)):
-            (T, q), ts = _timed(lambda: sample_candidates(spec, obj, cfg, seed=seed))
+            sample = lambda: sample_candidates(spec, obj, cfg, seed=seed)  # noqa: E731
+            (T, q), ts = _timed(lambda: _profiled(sample) if profile and rep == 1 and k == 0 else sample())
             cand = GraspSet(spec.name, T, q, [obj.id] * len(T))
+            print(f"{name:8s} {obj.id:26s} sampled {len(cand)} candidates in {ts:.1f} s; impulse test ...", flush=True)
             if len(cand):
                 res, ti = _timed(lambda: impulse_test(obj, spec, cand, ecfg, backend=backend, workers=workers))
                 stable = int(res.success.sum())
@@ -83,6 +100,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="EvalConfig.quick() step counts (not the reference)")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--mjx-solver", default=None, help="ITERATIONS/LS_ITERATIONS caps for MJX (default: the config's)")
+    ap.add_argument("--profile", action="store_true", help="print a cProfile of each gripper's first steady sampling pass")
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
     print(machine())
@@ -99,7 +117,7 @@ def main() -> None:
     for b in backends:
         rows = []
         for g in a.grippers.split(","):
-            rows += run_gripper(g, objs, cfg, ecfg, b, a.workers)
+            rows += run_gripper(g, objs, cfg, ecfg, b, a.workers, a.profile)
         result[b] = {"rows": rows, "summary": summary(rows)}
         print(f"\n[{b}] steady state per gripper:")
         for g, s in result[b]["summary"].items():

@@ -30,7 +30,9 @@ class ContactMatchingConfig(BaseModel):
     target_offset: float = Field(0.02, ge=0, description="targets sit this far outside the surface (m)")
     init_distance: float = Field(0.05, gt=0, description="fingertips start this far off the surface (m)")
     steps: int = Field(150, gt=0)
-    lr: float = Field(0.005, gt=0)
+    lr: float = Field(0.03, gt=0, description="AdamW learning rate of the first step (the reference: 0.005, constant)")
+    lr_final: float | None = Field(0.001, gt=0, description="cosine decay from ``lr`` to this over the steps "
+                                   "(None: constant ``lr``, as the reference)")
     w_normal: float = 1e-3
     w_limits: float = 10.0
     w_penetration: float = 100.0
@@ -75,16 +77,11 @@ def _initial_poses(spec, seeds_p, seeds_n, cfg, rng):
 
     a = approach_axis(spec)
     centroid = contact_centroids(spec, spec.q_open).mean(0)
-    Rs, ts = [], []
-    for p, n in zip(seeds_p, seeds_n):
-        R = _look_at(-n, a)
-        th = rng.uniform(0, 2 * np.pi)
-        roll = so3_exp(jnp.asarray(-n * th))
-        R = np.asarray(roll) @ R
-        t = p + cfg.init_distance * n - R @ centroid
-        Rs.append(R)
-        ts.append(t)
-    return np.asarray(Rs), np.asarray(ts)
+    th = np.array([rng.uniform(0, 2 * np.pi) for _ in range(len(seeds_n))])
+    rolls = np.asarray(so3_exp(jnp.asarray(-np.asarray(seeds_n) * th[:, None], jnp.float32)), float)  # one batched call
+    Rs = np.einsum("nij,njk->nik", rolls, np.stack([_look_at(-n, a) for n in seeds_n]))
+    ts = np.asarray(seeds_p) + cfg.init_distance * np.asarray(seeds_n) - Rs @ centroid
+    return Rs, ts
 
 
 def _targets(points, normals, seeds, k, cfg, rng):
@@ -137,7 +134,8 @@ def _build_solver(spec: GripperSpec, cfg: ContactMatchingConfig):
         pen = cm.penetration_cost(T, jnp.clip(q, lo, hi), pen_pts) / pen_pts.shape[0]
         return jnp.min(per) + cfg.w_limits * lim + cfg.w_penetration * pen, jnp.sqrt(jnp.min(per_pos))
 
-    opt = optax.adamw(cfg.lr, weight_decay=0.0)
+    lr = cfg.lr if cfg.lr_final is None else optax.cosine_decay_schedule(cfg.lr, cfg.steps, alpha=cfg.lr_final / cfg.lr)
+    opt = optax.adamw(lr, weight_decay=0.0)
 
     def solve(R0, t0, tp, tn, pen_pts):
         params = {"w": jnp.zeros(3), "t": t0, "q": jnp.asarray(spec.q_open, jnp.float32)}
@@ -215,7 +213,8 @@ def open_until_clear(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray
         rem = np.flatnonzero(chosen < 0)  # only the grasps not yet clear are checked again
         if len(rem) == 0:
             break
-        pad = rem[np.minimum(np.arange(1 << (len(rem) - 1).bit_length()), len(rem) - 1)]  # power-of-two batch
+        size = max(16, 1 << (len(rem) - 1).bit_length())  # power-of-two batches from 16: few compiled sizes
+        pad = rem[np.minimum(np.arange(size), len(rem) - 1)]
         s = k / steps
         q = (1 - s) * q_grasp[pad] + s * q_open
         d = np.asarray(fn(jnp.asarray(T[pad]), jnp.asarray(q), P))[: len(rem)]

@@ -164,8 +164,8 @@ def impulse_test(scene: Target, spec: GripperSpec | str, grasps: GraspSet, confi
     """Zero-gravity impulse test: each grasp's target object alone (no table, no gravity), base held
     by the mocap weld; close, then for each direction pulses of force on the object, settle, check.
 
-    ``early_exit`` (CPU): stop simulating a grasp once its verdict is known (MJX always simulates
-    every step); verdicts are the same either way.
+    ``early_exit``: stop simulating a grasp once its verdict is known (MJX: its slot is refilled
+    with the next grasp); verdicts are the same either way.
 
     Returns:
         GraspResults; info per check (``check_labels`` in config): ``contact``, ``n_contacts``,
