@@ -114,8 +114,12 @@ def test_mjx_early_exit_matches_the_full_schedule(helpers):
     full = impulse_test(scene, "franka", grasps, cfg, backend="mjx", chunk_size=4, early_exit=False)
     (world,) = _protocols._MJX_WORLDS.values()
     steps_full = world.steps_simulated
-    early = impulse_test(scene, "franka", grasps, cfg, backend="mjx", chunk_size=4)
+    early = impulse_test(scene, "franka", grasps, cfg.model_copy(update={"mjx_early_exit": True}), backend="mjx",
+                         chunk_size=4)
     steps_early = world.steps_simulated - steps_full
+    default = impulse_test(scene, "franka", grasps, cfg, backend="mjx", chunk_size=4)  # early exit requested, queue off
+    assert world.steps_simulated - steps_full - steps_early == steps_full
+    assert default.reasons == full.reasons
     assert len(set(full.reasons)) == 3
     assert early.reasons == full.reasons
     assert steps_early < 0.8 * steps_full, (steps_early, steps_full)

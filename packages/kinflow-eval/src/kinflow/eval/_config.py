@@ -59,6 +59,10 @@ class EvalConfig(BaseModel):
                               "converges: a lower cap is faster on a GPU. 10 / 5 agreed with the CPU's verdicts "
                               "on 96.9 % of grasps at 2.8x the uncapped speed (kinflow)")
     mjx_ls_iterations: int | None = Field(5, ge=1, description="MJX only; None: `ls_iterations` (kinflow)")
+    mjx_early_exit: bool = Field(
+        False, description="MJX only: run the protocols' early exit as a queue of batch slots (a decided grasp's "
+                           "slot takes the next grasp). Off: every grasp runs the whole schedule in fixed batches, "
+                           "which measured 3.3x faster on an H100 for 518 data-generation candidates (kinflow)")
     max_speed: float = Field(100.0, gt=0, description="m/s or rad/s; faster is 'sim_unstable' (kinflow)")
 
     @property

@@ -275,15 +275,17 @@ class MjxWorld:
             def one(w, tables, c1, slot):
                 def body(slot, _):
                     t = slot["t"]
-                    row = tuple(tab[jnp.minimum(t, T - 1)] for tab in tables)
+                    live = ~slot["done"]
+                    alpha, lift, force, check, save, restore = (tab[jnp.minimum(t, T - 1)] for tab in tables)
+                    # a decided or free slot is still stepped (vmap) but records, saves, restores and
+                    # pushes nothing: its frozen row's force would otherwise act on its object block
+                    # after block, and its results stay as they were when it was decided
+                    row = (alpha, lift, jnp.where(live, force, 0.0), jnp.where(live, check, -1), save & live, restore & live)
                     d, saved, outs, failed = self._step(w, slot["d"], slot["saved"], slot["outs"], row, slot["pos"],
                                                         slot["R"], slot["c0"], c1, slot["target"], max_speed)
-                    live = ~slot["done"]
-                    keep = lambda a, b: jax.tree_util.tree_map(lambda x, y: jnp.where(live, x, y), a, b)  # noqa: E731
                     t_next = t + live.astype(jnp.int32)
                     done = slot["done"] | (live & (failed | (t_next >= T)))
-                    return {**slot, "d": d, "saved": keep(saved, slot["saved"]), "outs": keep(outs, slot["outs"]),
-                            "t": t_next, "done": done}, None
+                    return {**slot, "d": d, "saved": saved, "outs": outs, "t": t_next, "done": done}, None
                 return jax.lax.scan(body, slot, None, length=K)[0]
             return jax.jit(jax.vmap(one, in_axes=(None, None, None, 0)), donate_argnums=(3,))
 

@@ -71,6 +71,7 @@ def _run(kind, items, backend, cfg, *, schedule=None, workers=None, chunk_size=N
     if backend != "mjx":
         raise ValueError(f"unknown backend {backend!r} (expected 'cpu' or 'mjx')")
     chunk = chunk_size or _default_mjx_chunk()
+    early_exit = early_exit and cfg.mjx_early_exit
     total, done, out = sum(len(b) for *_, b in items), 0, []
     if progress:
         progress(0, total)
@@ -164,8 +165,9 @@ def impulse_test(scene: Target, spec: GripperSpec | str, grasps: GraspSet, confi
     """Zero-gravity impulse test: each grasp's target object alone (no table, no gravity), base held
     by the mocap weld; close, then for each direction pulses of force on the object, settle, check.
 
-    ``early_exit``: stop simulating a grasp once its verdict is known (MJX: its slot is refilled
-    with the next grasp); verdicts are the same either way.
+    ``early_exit``: stop simulating a grasp once its verdict is known (MJX: only with
+    ``config.mjx_early_exit``, where its slot is refilled with the next grasp); verdicts are the
+    same either way.
 
     Returns:
         GraspResults; info per check (``check_labels`` in config): ``contact``, ``n_contacts``,
