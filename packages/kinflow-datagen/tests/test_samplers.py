@@ -81,6 +81,28 @@ def test_contact_matching_reaches_targets_on_a_sphere():
     assert np.all(r > 0.03) and np.median(r) < 0.08
 
 
+def test_contact_targets_oppose_each_other_when_drawn_several_times():
+    """With several draws per seed the kept targets' normals cancel far better than one draw's (on a
+    box: as well as three face normals can); targets stay within the region radius of their seed,
+    on the object's surface pushed out along the normal."""
+    from kinflow.datagen._contact_matching import _fps_np, _targets
+
+    box = trimesh.creation.box(extents=(0.06, 0.08, 0.10))
+    p, n = surface_samples(box, 4000, np.random.default_rng(0))
+    seeds = _fps_np(p, 32)
+    net = {}
+    for m in (1, 16):
+        cfg = ContactMatchingConfig(target_draws=m)
+        tp, tn = _targets(p, n, seeds, 3, cfg, np.random.default_rng(1))
+        assert tp.shape == (32, 3, 3) and tn.shape == (32, 3, 3)
+        on_surface = tp - cfg.target_offset * tn
+        assert np.all(np.linalg.norm(on_surface - p[seeds][:, None], axis=-1) < cfg.region_radius)
+        assert np.all(np.abs(on_surface).max(-1) <= np.array([0.03, 0.04, 0.05]).max() + 1e-6)
+        net[m] = np.linalg.norm(tn.mean(1), axis=-1).mean()
+    # three face normals of a box cancel at best to |mean| = 1/3 (two opposite faces and a third)
+    assert net[16] < 0.34 and net[1] > net[16] + 0.1, net
+
+
 def test_dexterous_candidates_start_clear_of_the_object():
     """Contact-matching candidates have their fingers opened until clear: MuJoCo finds (almost) none
     of them penetrating the object at their pose, where most did before."""

@@ -28,6 +28,8 @@ class ContactMatchingConfig(BaseModel):
     seeds: int = Field(64, gt=0, description="grasp regions per object (farthest-point seeds)")
     region_radius: float = Field(0.10, gt=0, description="targets are drawn within this distance of a seed (m)")
     target_offset: float = Field(0.02, ge=0, description="targets sit this far outside the surface (m)")
+    target_draws: int = Field(16, ge=1, description="random target sets drawn per seed; the one whose normals "
+                              "oppose best is kept (1: one draw, as the reference)")
     init_distance: float = Field(0.05, gt=0, description="fingertips start this far off the surface (m)")
     steps: int = Field(150, gt=0)
     lr: float = Field(0.03, gt=0, description="AdamW learning rate of the first step (the reference: 0.005, constant)")
@@ -38,6 +40,8 @@ class ContactMatchingConfig(BaseModel):
     w_penetration: float = 100.0
     penetration_points: int = Field(256, gt=0, description="object surface points for the penetration term")
     max_error: float = Field(0.015, gt=0, description="keep grasps whose mean fingertip error is below this (m)")
+    max_inside: float = Field(0.005, ge=0, description="drop grasps with a fingertip contact point this far behind "
+                              "the nearest surface sample (m): a fingertip inside the object")
     clearance: float = Field(
         0.002, ge=0, description="open each grasp's fingers towards the spec's open pose until every collision "
         "primitive is this far off the object (m); grasps still penetrating fully open are dropped")
@@ -85,12 +89,21 @@ def _initial_poses(spec, seeds_p, seeds_n, cfg, rng):
 
 
 def _targets(points, normals, seeds, k, cfg, rng):
-    """``k`` target contacts near each seed: surface points within the radius, offset outward."""
+    """``k`` target contacts near each seed: surface points within the radius, offset outward.
+
+    Of ``cfg.target_draws`` random draws per seed the one whose normals cancel best (smallest
+    norm of their mean) is kept: contacts that oppose each other squeeze the object instead of
+    pushing it away when the fingers close."""
     tp, tn = [], []
+    m = cfg.target_draws
     for s in seeds:
         d = np.linalg.norm(points - points[s], axis=1)
         near = np.flatnonzero(d < cfg.region_radius)
-        pick = rng.choice(near, size=k, replace=len(near) < k)
+        if m == 1:
+            pick = rng.choice(near, size=k, replace=len(near) < k)
+        else:
+            draws = near[rng.integers(len(near), size=(m, k))]  # (m, k)
+            pick = draws[np.argmin(np.linalg.norm(normals[draws].mean(1), axis=-1))]
         tp.append(points[pick] + cfg.target_offset * normals[pick])
         tn.append(normals[pick])
     return np.asarray(tp), np.asarray(tn)
@@ -115,7 +128,7 @@ def _build_solver(spec: GripperSpec, cfg: ContactMatchingConfig):
     def pose(params, R0):
         return so3_exp(params["w"]) @ R0, params["t"]
 
-    def loss(params, R0, tp, tn, pen_pts):
+    def loss(params, R0, tp, tn, pen_pts, pen_nrm):
         R, t = pose(params, R0)
         q = params["q"]
         Rl, tl = kin.link_transforms(q)
@@ -132,28 +145,37 @@ def _build_solver(spec: GripperSpec, cfg: ContactMatchingConfig):
         lim = jnp.sum(jax.nn.relu(q - hi) ** 2 + jax.nn.relu(lo - q) ** 2)
         T = jnp.eye(4).at[:3, :3].set(R).at[:3, 3].set(t)
         pen = cm.penetration_cost(T, jnp.clip(q, lo, hi), pen_pts) / pen_pts.shape[0]
-        return jnp.min(per) + cfg.w_limits * lim + cfg.w_penetration * pen, jnp.sqrt(jnp.min(per_pos))
+        return jnp.min(per) + cfg.w_limits * lim + cfg.w_penetration * pen, (jnp.sqrt(jnp.min(per_pos)), cp)
+
+    def inside_depth(cp, pen_pts, pen_nrm):
+        """Deepest fingertip contact point behind its nearest surface sample (along that sample's
+        outward normal): a fingertip wholly inside the object holds no surface point, so the
+        penetration term cannot see it."""
+        flat = cp.reshape(-1, 3)
+        nn = jnp.argmin(jnp.sum((flat[:, None] - pen_pts[None]) ** 2, -1), axis=1)
+        side = jnp.sum((flat - pen_pts[nn]) * pen_nrm[nn], -1)
+        return jnp.max(jax.nn.relu(-side))
 
     lr = cfg.lr if cfg.lr_final is None else optax.cosine_decay_schedule(cfg.lr, cfg.steps, alpha=cfg.lr_final / cfg.lr)
     opt = optax.adamw(lr, weight_decay=0.0)
 
-    def solve(R0, t0, tp, tn, pen_pts):
+    def solve(R0, t0, tp, tn, pen_pts, pen_nrm):
         params = {"w": jnp.zeros(3), "t": t0, "q": jnp.asarray(spec.q_open, jnp.float32)}
 
         def step(carry, _):
             params, state = carry
-            (val, _), g = jax.value_and_grad(loss, has_aux=True)(params, R0, tp, tn, pen_pts)
+            (val, _), g = jax.value_and_grad(loss, has_aux=True)(params, R0, tp, tn, pen_pts, pen_nrm)
             upd, state = opt.update(g, state, params)
             params = optax.apply_updates(params, upd)
             params["q"] = jnp.clip(params["q"], lo, hi)
             return (params, state), val
 
         (params, _), _ = jax.lax.scan(step, (params, opt.init(params)), None, length=cfg.steps)
-        _, err = loss(params, R0, tp, tn, pen_pts)
+        _, (err, cp) = loss(params, R0, tp, tn, pen_pts, pen_nrm)
         R, t = pose(params, R0)
-        return R, t, params["q"], err
+        return R, t, params["q"], err, inside_depth(cp, pen_pts, pen_nrm)
 
-    return jax.jit(jax.vmap(solve, in_axes=(0, 0, 0, 0, None)))
+    return jax.jit(jax.vmap(solve, in_axes=(0, 0, 0, 0, None, None)))
 
 
 def sample_contact_matching(spec: GripperSpec, points: np.ndarray, normals: np.ndarray,
@@ -164,7 +186,8 @@ def sample_contact_matching(spec: GripperSpec, points: np.ndarray, normals: np.n
         points, normals: (M, 3) surface samples and outward normals.
     Returns:
         T_obj_base (N, 4, 4), DoF vectors (N, D), mean fingertip error (N,) — only the grasps whose
-        error is below ``cfg.max_error``; and the unfiltered errors (S,) for yield statistics.
+        error is below ``cfg.max_error`` and with no fingertip inside the object (``max_inside``);
+        and the unfiltered errors (S,) for yield statistics.
     """
     ft = fingertips(spec)
     if ft.k == 0:
@@ -177,12 +200,13 @@ def sample_contact_matching(spec: GripperSpec, points: np.ndarray, normals: np.n
     R0, t0 = _initial_poses(spec, points[seeds], normals[seeds], cfg, rng)
     pen_idx = rng.choice(len(points), size=cfg.penetration_points, replace=len(points) < cfg.penetration_points)
     f = _solver(spec, cfg)
-    R, t, q, err = f(jnp.asarray(R0, jnp.float32), jnp.asarray(t0, jnp.float32), jnp.asarray(tp, jnp.float32),
-                     jnp.asarray(tn, jnp.float32), jnp.asarray(points[pen_idx], jnp.float32))
-    R, t, q, err = (np.asarray(x, dtype=float) for x in (R, t, q, err))
+    R, t, q, err, inside = f(jnp.asarray(R0, jnp.float32), jnp.asarray(t0, jnp.float32), jnp.asarray(tp, jnp.float32),
+                     jnp.asarray(tn, jnp.float32), jnp.asarray(points[pen_idx], jnp.float32),
+                     jnp.asarray(normals[pen_idx], jnp.float32))
+    R, t, q, err, inside = (np.asarray(x, dtype=float) for x in (R, t, q, err, inside))
     T = np.tile(np.eye(4), (len(R), 1, 1))
     T[:, :3, :3], T[:, :3, 3] = R, t
-    keep = err < cfg.max_error
+    keep = (err < cfg.max_error) & (inside <= cfg.max_inside)
     return T[keep], q[keep], err[keep], err
 
 
