@@ -49,15 +49,10 @@ class ContactMatchingConfig(BaseModel):
 
 
 def _fps_np(points: np.ndarray, k: int, start: int = 0) -> np.ndarray:
-    n = len(points)
-    k = min(k, n)
-    idx = np.empty(k, dtype=int)
-    idx[0] = start
-    d = np.linalg.norm(points - points[start], axis=1)
-    for i in range(1, k):
-        idx[i] = int(np.argmax(d))
-        d = np.minimum(d, np.linalg.norm(points - points[idx[i]], axis=1))
-    return idx
+    """``k`` farthest-point seeds (at most one per point), exact, through the fast CPU FPS."""
+    from ._fps import farthest_point_sampling_cpu
+
+    return farthest_point_sampling_cpu(points, min(k, len(points)), start=start)
 
 
 def _look_at(direction: np.ndarray, up_hint: np.ndarray) -> np.ndarray:
@@ -96,9 +91,14 @@ def _targets(points, normals, seeds, k, cfg, rng):
     pushing it away when the fingers close."""
     tp, tn = [], []
     m = cfg.target_draws
-    for s in seeds:
-        d = np.linalg.norm(points - points[s], axis=1)
-        near = np.flatnonzero(d < cfg.region_radius)
+    sq = np.einsum("ij,ij->i", points, points)
+    r2 = cfg.region_radius**2
+    d2 = None
+    for i, s in enumerate(seeds):
+        if i % 128 == 0:  # squared distances of the next 128 seeds to every point, in one product
+            block = seeds[i : i + 128]
+            d2 = sq[block][:, None] + sq[None] - 2.0 * points[block] @ points.T
+        near = np.flatnonzero(d2[i % 128] < r2)
         if m == 1:
             pick = rng.choice(near, size=k, replace=len(near) < k)
         else:
