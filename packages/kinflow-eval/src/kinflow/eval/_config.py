@@ -56,9 +56,11 @@ class EvalConfig(BaseModel):
     ls_iterations: int = Field(50, ge=1, description="line-search iterations (MuJoCo's default)")
     mjx_iterations: int | None = Field(
         10, ge=1, description="MJX only; None: `iterations`. Under vmap a batch iterates until its slowest world "
-                              "converges: a lower cap is faster on a GPU. 10 / 5 agreed with the CPU's verdicts "
-                              "on 96.9 % of grasps at 2.8x the uncapped speed (kinflow)")
-    mjx_ls_iterations: int | None = Field(5, ge=1, description="MJX only; None: `ls_iterations` (kinflow)")
+                              "converges: a lower cap is faster on a GPU. On CPU MuJoCo a cap of 10 left every "
+                              "verdict of a mesh-object impulse test unchanged (kinflow)")
+    mjx_ls_iterations: int | None = Field(
+        25, ge=1, description="MJX only; None: `ls_iterations`. Line-search caps of 5-15 changed 24-36 % of the "
+                              "verdicts on a mesh hull (CPU MuJoCo, same caps); 25 changed none (kinflow)")
     mjx_early_exit: bool = Field(
         False, description="MJX only: run the protocols' early exit as a queue of batch slots (a decided grasp's "
                            "slot takes the next grasp). Off: every grasp runs the whole schedule in fixed batches, "
