@@ -76,7 +76,7 @@ def _initial_poses(spec, seeds_p, seeds_n, cfg, rng):
 
     a = approach_axis(spec)
     centroid = contact_centroids(spec, spec.q_open).mean(0)
-    th = np.array([rng.uniform(0, 2 * np.pi) for _ in range(len(seeds_n))])
+    th = rng.uniform(0, 2 * np.pi, size=len(seeds_n))
     rolls = np.asarray(so3_exp(jnp.asarray(-np.asarray(seeds_n) * th[:, None], jnp.float32)), float)  # one batched call
     Rs = np.einsum("nij,njk->nik", rolls, np.stack([_look_at(-n, a) for n in seeds_n]))
     ts = np.asarray(seeds_p) + cfg.init_distance * np.asarray(seeds_n) - Rs @ centroid
@@ -128,7 +128,7 @@ def _build_solver(spec: GripperSpec, cfg: ContactMatchingConfig):
     def pose(params, R0):
         return so3_exp(params["w"]) @ R0, params["t"]
 
-    def loss(params, R0, tp, tn, pen_pts, pen_nrm):
+    def loss(params, R0, tp, tn, pen_pts):
         R, t = pose(params, R0)
         q = params["q"]
         Rl, tl = kin.link_transforms(q)
@@ -164,14 +164,14 @@ def _build_solver(spec: GripperSpec, cfg: ContactMatchingConfig):
 
         def step(carry, _):
             params, state = carry
-            (val, _), g = jax.value_and_grad(loss, has_aux=True)(params, R0, tp, tn, pen_pts, pen_nrm)
+            (val, _), g = jax.value_and_grad(loss, has_aux=True)(params, R0, tp, tn, pen_pts)
             upd, state = opt.update(g, state, params)
             params = optax.apply_updates(params, upd)
             params["q"] = jnp.clip(params["q"], lo, hi)
             return (params, state), val
 
         (params, _), _ = jax.lax.scan(step, (params, opt.init(params)), None, length=cfg.steps)
-        _, (err, cp) = loss(params, R0, tp, tn, pen_pts, pen_nrm)
+        _, (err, cp) = loss(params, R0, tp, tn, pen_pts)
         R, t = pose(params, R0)
         return R, t, params["q"], err, inside_depth(cp, pen_pts, pen_nrm)
 

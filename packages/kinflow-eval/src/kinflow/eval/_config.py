@@ -59,8 +59,8 @@ class EvalConfig(BaseModel):
                               "converges: a lower cap is faster on a GPU. On CPU MuJoCo a cap of 10 left every "
                               "verdict of a mesh-object impulse test unchanged (kinflow)")
     mjx_ls_iterations: int | None = Field(
-        25, ge=1, description="MJX only; None: `ls_iterations`. Line-search caps of 5-15 changed 24-36 % of the "
-                              "verdicts on a mesh hull (CPU MuJoCo, same caps); 25 changed none (kinflow)")
+        25, ge=1, description="MJX only; None: `ls_iterations`. A line-search cap of 5 changed 36-61 % of the "
+                              "verdicts on mesh objects (CPU MuJoCo, same caps); 25 changed none (kinflow)")
     mjx_early_exit: bool = Field(
         False, description="MJX only: run the protocols' early exit as a queue of batch slots (a decided grasp's "
                            "slot takes the next grasp). Off: every grasp runs the whole schedule in fixed batches, "
