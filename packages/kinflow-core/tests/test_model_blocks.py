@@ -188,6 +188,33 @@ def test_fctp_is_equivariant_and_couples_vectors():
     assert float(jnp.abs(o[..., 0]).max()) > 1e-6 and float(jnp.abs(o[..., 1:4]).max()) > 1e-6
 
 
+def test_fctp_full_mode_weights_every_channel_pair():
+    """mode="full" is e3nn's uvw tensor product of the mixed inputs: checked against a loop over
+    channel pairs calling e3nn.tensor_product directly, with the weight layout spelled out."""
+    rng = _rng(8)
+    T = 3
+    for mode in ("full", "channelwise"):
+        tp = _to64(FCTP(4, 2, 5, T, L, mode, key=jax.random.PRNGKey(5)))
+        x, y = _feat(rng, 4), _feat(rng, 2)
+        got = np.asarray(tp.apply(x, y))
+        a, b = np.asarray(tp.lin_x.apply(x)), np.asarray(tp.lin_y.apply(y))
+        pairs = [(u, v) for u in range(T) for v in range(T)] if mode == "full" else [(u, u) for u in range(T)]
+        want = np.zeros((5, DIM))
+        for k, (u, v) in enumerate(pairs):
+            ab = e3nn.tensor_product(e3nn.IrrepsArray("0e+1e+2e", jnp.asarray(a[u])),
+                                     e3nn.IrrepsArray("0e+1e+2e", jnp.asarray(b[v])), filter_ir_out="0e+1e+2e").regroup()
+            o = 0
+            for (mul, ir), w in zip(ab.irreps, tp.weights):
+                chunk = np.asarray(ab.array[o : o + mul * ir.dim]).reshape(mul, ir.dim)
+                o += mul * ir.dim
+                wk = np.asarray(w).reshape(len(pairs), mul, 5)[k]  # rows: pair major, path minor
+                want[:, ir.l ** 2 : (ir.l + 1) ** 2] += np.einsum("pi,po->oi", chunk, wk)
+        np.testing.assert_allclose(got, want, atol=1e-10)
+        assert sum(w.shape[0] for w in tp.weights) == len(pairs) * (3 + 6 + 6)
+    with pytest.raises(ValueError, match="mode must be 'full' or 'channelwise'"):
+        FCTP(4, 2, 5, T, L, "uvu", key=jax.random.PRNGKey(5))
+
+
 def test_blocks_check_their_irreps():
     lin = EquivLinear(3, 2, L, key=jax.random.PRNGKey(0))
     with pytest.raises(ValueError, match=r"^EquivLinear: expected irreps 1x0e\+1x1e\+1x2e"):

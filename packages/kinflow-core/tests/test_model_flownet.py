@@ -85,10 +85,10 @@ def _transform(G, pts, T):
     return pts @ G[:3, :3].T + G[:3, 3], np.einsum("ij,bjk->bik", G, T)
 
 
-def _equivariance_inputs(seed):
+def _equivariance_inputs(seed, gripper="shadow"):
     """Scene 0 as drawn, scene 1 rotated + translated, scene 2 with its points shuffled."""
     rng = np.random.default_rng(seed)
-    spec = registry.get("shadow")
+    spec = registry.get(gripper)
     pts = _scene(rng)
     T, q, t = _grasps(rng, spec)
     G = np.eye(4)
@@ -108,9 +108,17 @@ def _check_equivariance(out, R, tol):
         assert _rel(o[2], o[0]) < tol
 
 
-def test_rotation_translation_and_order_float32(net):
-    R, P, T, q, t = _equivariance_inputs(0)
-    out = run(net, "shadow", jnp.asarray(P, jnp.float32), jnp.asarray(T, jnp.float32), jnp.asarray(q, jnp.float32), jnp.asarray(t, jnp.float32))
+def test_the_plugin_hand_and_the_dummy_are_covered():
+    """The per-gripper tests below run over every registered gripper; in this workspace that must
+    include the LEAP plugin (an external package) and the 0-DoF dummy."""
+    assert {"leap", "dummy", "franka", "shadow"} <= set(registry.names())
+    assert registry.get("dummy").n_dofs == 0
+
+
+@pytest.mark.parametrize("gripper", registry.names())
+def test_rotation_translation_and_order_float32(net, gripper):
+    R, P, T, q, t = _equivariance_inputs(0, gripper)
+    out = run(net, gripper, jnp.asarray(P, jnp.float32), jnp.asarray(T, jnp.float32), jnp.asarray(q, jnp.float32), jnp.asarray(t, jnp.float32))
     assert out[0].dtype == jnp.float32
     _check_equivariance(out, R, 1e-4)
 
@@ -168,10 +176,8 @@ def _degenerate_inputs(spec):
     return (np.stack([dup, coinc, _scene(rng)]), np.stack([T, T, far_T]), np.stack([q] * 3), np.stack([t] * 3))
 
 
-@pytest.mark.parametrize("gripper", ["shadow", "dummy"])
+@pytest.mark.parametrize("gripper", registry.names())
 def test_no_nan_on_degenerate_scenes(net, gripper):
-    if gripper not in registry:
-        pytest.skip(f"{gripper} is not registered")
     spec = registry.get(gripper)
     args = [jnp.asarray(x, jnp.float32) for x in _degenerate_inputs(spec)]
     for o in run(net, gripper, *args):
@@ -240,6 +246,37 @@ def test_import_kinflow_core_loads_no_network_code():
     code = "import sys, kinflow.core; print(any(m.split('.')[0] in ('equinox', 'e3nn_jax') for m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_bessel_distance_encoding_keeps_equivariance():
+    cfg = FlowNetConfig.tiny(dist_encoding="bessel", tp_mode="channelwise")
+    net_b = FlowNet(cfg, [registry.get("allegro")], key=jax.random.PRNGKey(1))
+    R, P, T, q, t = _equivariance_inputs(7, "allegro")
+    out = run(net_b, "allegro", *(jnp.asarray(x, jnp.float32) for x in (P, T, q, t)))
+    _check_equivariance(out, R, 1e-4)
+    other = run(net_b, "allegro", *(jnp.asarray(x, jnp.float32) for x in (P * 1.3, T, q, t)))
+    assert _rel(other[0], out[0]) > 1e-4  # distances reach the output through the Bessel basis
+
+
+def test_tiny_model_compiles_within_a_minute():
+    """Compile (no cached executable: lowered and compiled explicitly) of the scene encoder plus a
+    vmapped flow evaluation of the largest registered gripper, tiny config, this CPU."""
+    spec = max(registry.all(), key=lambda g: g.n_dofs)
+    net_c = FlowNet(CFG, [spec], key=jax.random.PRNGKey(2))
+    rng = np.random.default_rng(8)
+    T, q, t = (jnp.asarray(x, jnp.float32) for x in _grasps(rng, spec, 4))
+    pts = jnp.asarray(_scene(rng), jnp.float32)
+
+    def call(net, p, T, q, t):
+        sc = net.encode_scene(p)
+        return jax.vmap(lambda a, b, c: net.velocity(sc, spec.name, a, b, c))(T, q, t)
+
+    t0 = time.perf_counter()
+    compiled = eqx.filter_jit(call).lower(net_c, pts, T, q, t).compile()
+    dt = time.perf_counter() - t0
+    print(f"\n[model] tiny model ({spec.name}) lower + compile: {dt:.1f} s", end="")
+    assert dt < 60.0, f"the tiny model took {dt:.1f} s to compile (limit 60 s)"
+    assert all(np.isfinite(np.asarray(o)).all() for o in compiled(net_c, pts, T, q, t))
 
 
 # last: clearing the caches makes every later test compile again

@@ -40,7 +40,12 @@ class FlowNetConfig(BaseModel):
     # shared block sizes
     heads: int = Field(4, ge=1, description="attention heads of every aggregation")
     hidden: int = Field(64, ge=1, description="width of the scalar MLPs")
+    mlp_depth: int = Field(2, ge=2, description="layers of every scalar MLP (≥ 2: conditioning enters after the first)")
+    ffn_multiplier: int = Field(1, ge=1, description="hidden channels of the gated feed-forwards, × their channels")
+    relation_dim: int = Field(8, ge=1, description="width of the learned token-graph relation embeddings")
     tp_channels: int = Field(16, ge=1, description="channels entering the fully connected tensor products")
+    tp_mode: Literal["full", "channelwise"] = Field(
+        "full", description="FCTP coupling: every channel pair with its own weights, or channel u with u only")
     dot_channels: int = Field(8, ge=1, description="channels whose per-ℓ dot products condition an edge")
     dir_channels: int = Field(16, ge=1, description="dir_mod channels of each token-graph message")
 

@@ -30,9 +30,9 @@ class DirMod(eqx.Module):
     eps: float = eqx.field(static=True)
     mlp: MLP
 
-    def __init__(self, n_scalars: int, channels: int, l_max: int, hidden: int, eps: float = 1e-3, *, key):
+    def __init__(self, n_scalars: int, channels: int, l_max: int, hidden: int, eps: float = 1e-3, depth: int = 2, *, key):
         self.l_max, self.channels, self.eps = l_max, channels, eps
-        self.mlp = MLP(n_scalars, channels * (l_max + 1), hidden, key=key)
+        self.mlp = MLP(n_scalars, channels * (l_max + 1), hidden, depth, key=key)
 
     def apply(self, r: Float[Array, "*b 3"], s: Float[Array, "*b n"]) -> Float[Array, "*b c d"]:
         w = self.mlp(s).reshape(s.shape[:-1] + (self.channels, self.l_max + 1))

@@ -33,7 +33,7 @@ class FlowHead(eqx.Module):
         self.cfg = cfg
         C = cfg.channels
         kr, kl, k1, k2, k3 = init.split(key, 5)
-        n_rel = 8
+        n_rel = cfg.relation_dim
         self.rel_emb = init.normal(kr, (N_RELATIONS, n_rel))
         self.layers = (
             [TokenLayer(cfg, n_rel + 1, cfg.time_dim, key=k) for k in init.split(kl, cfg.head_layers)]

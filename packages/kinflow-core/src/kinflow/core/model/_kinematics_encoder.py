@@ -68,9 +68,9 @@ class KinematicsEncoder(eqx.Module):
         self.embeddings = {
             n: GripperEmbedding(graphs[n].n_dofs, C, cfg.dim, key=k) for n, k in zip(names, init.split(ke, max(len(names), 1)))
         }
-        self.gate = MLP(C * L1, C * L1, cfg.hidden, key=kg)
-        self.dir_mod = DirMod(C * L1 + cfg.dist_dim, C, cfg.l_max, cfg.hidden, cfg.eps_dist, key=kd)
-        n_rel = 8
+        self.gate = MLP(C * L1, C * L1, cfg.hidden, cfg.mlp_depth, key=kg)
+        self.dir_mod = DirMod(C * L1 + cfg.dist_dim, C, cfg.l_max, cfg.hidden, cfg.eps_dist, cfg.mlp_depth, key=kd)
+        n_rel = cfg.relation_dim
         self.rel_emb = init.normal(kr, (N_RELATIONS, n_rel))
         self.layers = [TokenLayer(cfg, n_rel + 1, key=k) for k in init.split(kl, cfg.kin_layers)] if cfg.kin_layers else []
 

@@ -51,7 +51,7 @@ class EdgeAttention(eqx.Module):
         k1, k2, k3, k4, k5 = init.split(key, 5)
         self.dot_r = EquivLinear(c_recv, dc, cfg.l_max, bias=False, key=k1)
         self.dot_s = EquivLinear(c_send, dc, cfg.l_max, bias=False, key=k2)
-        self.mlp = MLP(cfg.dist_dim + dc * L1, c_send * L1 + cfg.heads, cfg.hidden, key=k3)
+        self.mlp = MLP(cfg.dist_dim + dc * L1, c_send * L1 + cfg.heads, cfg.hidden, cfg.mlp_depth, key=k3)
         self.cond = init.normal(k4, (n_cond, cfg.hidden), 1 / np.sqrt(n_cond)) if n_cond else None
         self.conv = SO2Conv(c_send, c_out, cfg.l_max, cfg.m_max, cfg.eps_dist, key=k5)
 
@@ -89,7 +89,7 @@ class MessageLayer(eqx.Module):
         self.edge = EdgeAttention(cfg, channels, channels, channels, key=k1)
         self.proj = EquivLinear(channels, channels, cfg.l_max, key=k2)
         self.ln2 = EquivLayerNorm(channels, cfg.l_max)
-        self.ffn = FeedForward(channels, channels, cfg.l_max, key=k3)
+        self.ffn = FeedForward(channels, cfg.ffn_multiplier * channels, cfg.l_max, key=k3)
 
     def apply(self, x: Float[Array, "n c d"], pos: Float[Array, "n 3"], nbr: Int[Array, "n k"]) -> Float[Array, "n c d"]:
         h = self.ln1.apply(x)

@@ -78,9 +78,9 @@ class EquivFiLM(eqx.Module):
     channels: int = eqx.field(static=True)
     mlp: MLP
 
-    def __init__(self, channels: int, l_max: int, n_cond: int, hidden: int, *, key):
+    def __init__(self, channels: int, l_max: int, n_cond: int, hidden: int, depth: int = 2, *, key):
         self.l_max, self.channels = l_max, channels
-        self.mlp = MLP(n_cond, channels * (l_max + 2), hidden, key=key)
+        self.mlp = MLP(n_cond, channels * (l_max + 2), hidden, depth, key=key)
 
     def apply(self, x: Float[Array, "*b c d"], cond: Float[Array, "*b n"]) -> Float[Array, "*b c d"]:
         """``cond``'s leading dims broadcast against ``x``'s without (C, dim)."""

@@ -44,8 +44,8 @@ class PointEmbed(eqx.Module):
     def __init__(self, cfg: FlowNetConfig, *, key):
         k1, k2 = init.split(key)
         self.cfg = cfg
-        self.dir_mod = DirMod(cfg.dist_dim, cfg.stage_channels[0], cfg.l_max, cfg.hidden, cfg.eps_dist, key=k1)
-        self.logits = MLP(cfg.dist_dim, cfg.heads, cfg.hidden, key=k2)
+        self.dir_mod = DirMod(cfg.dist_dim, cfg.stage_channels[0], cfg.l_max, cfg.hidden, cfg.eps_dist, cfg.mlp_depth, key=k1)
+        self.logits = MLP(cfg.dist_dim, cfg.heads, cfg.hidden, cfg.mlp_depth, key=k2)
 
     def apply(self, raw: Float[Array, "n 3"], pick: Int[Array, " m"], cell: Int[Array, " n"]) -> Float[Array, "m c d"]:
         """``pick``: the raw points that are the nodes; ``cell``: the node of every raw point."""
@@ -73,7 +73,7 @@ class PoolLayer(eqx.Module):
         self.edge = EdgeAttention(cfg, c_prev, c_prev, c_new, key=k1)
         self.skip = EquivLinear(c_prev, c_new, cfg.l_max, key=k2)
         self.ln2 = EquivLayerNorm(c_new, cfg.l_max)
-        self.ffn = FeedForward(c_new, c_new, cfg.l_max, key=k3)
+        self.ffn = FeedForward(c_new, cfg.ffn_multiplier * c_new, cfg.l_max, key=k3)
 
     def apply(self, f_prev, p_prev, pick: Int[Array, " m"], nbr: Int[Array, "m k"]) -> Float[Array, "m c d"]:
         h = self.ln.apply(f_prev)

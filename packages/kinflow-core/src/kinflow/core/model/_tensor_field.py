@@ -42,14 +42,14 @@ class FieldBlock(eqx.Module):
     def __init__(self, cfg: FlowNetConfig, *, key):
         C, Cf, L = cfg.channels, cfg.field_channels, cfg.l_max
         k1, k2, k3, k4, k5 = init.split(key, 5)
-        self.film = EquivFiLM(Cf, L, cfg.time_dim, cfg.hidden, key=k1)
+        self.film = EquivFiLM(Cf, L, cfg.time_dim, cfg.hidden, cfg.mlp_depth, key=k1)
         self.ln_q = EquivLayerNorm(C, L)
         self.edge = EdgeAttention(cfg, C, Cf, C, n_cond=cfg.time_dim, key=k2)
         self.ln_ctx = EquivLayerNorm(C, L)
         self.proj = EquivLinear(C, C, L, key=k5)
-        self.fctp = FCTP(C, C, C, cfg.tp_channels, L, key=k3)
+        self.fctp = FCTP(C, C, C, cfg.tp_channels, L, cfg.tp_mode, key=k3)
         self.ln2 = EquivLayerNorm(C, L)
-        self.ffn = FeedForward(C, C, L, key=k4)
+        self.ffn = FeedForward(C, cfg.ffn_multiplier * C, L, key=k4)
 
     def apply(self, x, scene_f, r, t_enc):
         """x (n, C, d) queries; scene_f (n, k, Cf, d) gathered scene features; r (n, k, 3) query → node."""

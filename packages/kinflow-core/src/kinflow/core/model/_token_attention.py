@@ -52,12 +52,12 @@ class TokenLayer(eqx.Module):
         self.q = EquivLinear(C, dc, L, bias=False, key=ks[0])
         self.k = EquivLinear(C, dc, L, bias=False, key=ks[1])
         self.v = EquivLinear(C, C, L, key=ks[2])
-        self.mlp = MLP(cfg.dist_dim + dc * L1 + n_edge, cfg.heads + cd * L1, cfg.hidden, key=ks[3])
+        self.mlp = MLP(cfg.dist_dim + dc * L1 + n_edge, cfg.heads + cd * L1, cfg.hidden, cfg.mlp_depth, key=ks[3])
         self.cond = init.normal(ks[4], (n_cond, cfg.hidden), 1 / np.sqrt(n_cond)) if n_cond else None
         self.proj = EquivLinear(C + cd, C, L, key=ks[5])
-        self.fctp = FCTP(C, C + cd, C, cfg.tp_channels, L, key=ks[6])
+        self.fctp = FCTP(C, C + cd, C, cfg.tp_channels, L, cfg.tp_mode, key=ks[6])
         self.ln2 = EquivLayerNorm(C, L)
-        self.ffn = FeedForward(C, C, L, key=ks[7])
+        self.ffn = FeedForward(C, cfg.ffn_multiplier * C, L, key=ks[7])
 
     def apply(self, x, pos, edge, cond=None):
         """x (n, C, d) tokens, pos (n, 3), edge (n, n, E) static edge scalars (receiver i, sender j),
