@@ -187,7 +187,11 @@ def write_checkpoint(cfg: TrainConfig, params, opt_state, step: int, names: list
 def load_model(path: str | Path) -> tuple[FlowNet, TrainConfig, dict]:
     """A trained model from a checkpoint (its config and gripper list travel inside)."""
     meta = read_meta(path)
-    cfg = TrainConfig.model_validate(meta["config"])
+    config = dict(meta["config"])
+    if isinstance(config.get("model"), dict) and "tp_mode" not in config["model"]:
+        # written before FlowNetConfig.tp_mode existed: its FCTPs were channel-wise
+        config["model"] = {**config["model"], "tp_mode": "channelwise"}
+    cfg = TrainConfig.model_validate(config)
     net = build_model(cfg, meta["grippers"])
     params, static = eqx.partition(net, eqx.is_inexact_array)
     params, _, meta = load_checkpoint(path, params)
