@@ -121,7 +121,7 @@ def main() -> None:
 
     vel = eqx.filter_jit(lambda net, scene, name, T, q, t: jax.vmap(lambda a, b, c: net.velocity(scene, name, a, b, c))(T, q, t))
     res["velocity"] = {}
-    print(f"{'gripper':8s} {'DoF':>4s} {'flow eval ms':>13s} {'first call s':>13s} {'temp MiB':>9s}", flush=True)
+    print(f"{'gripper':8s} {'DoF':>4s} {'flow eval ms':>13s} {'first call s':>13s} {'temp MiB':>9s} {'args+out+temp MiB':>18s}", flush=True)
     for spec in specs:
         T, q, t = grasps(rng, spec, args.grasps, centre)
         first, _ = timed_first(vel, net, scene, spec.name, T, q, t)
@@ -129,7 +129,8 @@ def main() -> None:
         buf = buffers(vel, net, scene, spec.name, T, q, t)
         res["velocity"][spec.name] = {"dofs": spec.n_dofs, "ms": dt * 1e3, "first_call_s": first, "buffers": buf}
         temp = buf.get("temp", 0) / 2**20
-        print(f"{spec.name:8s} {spec.n_dofs:4d} {dt * 1e3:13.1f} {first:13.1f} {temp:9.1f}", flush=True)
+        live = sum(buf.get(k, 0) for k in ("argument", "output", "temp")) / 2**20
+        print(f"{spec.name:8s} {spec.n_dofs:4d} {dt * 1e3:13.1f} {first:13.1f} {temp:9.1f} {live:18.1f}", flush=True)
 
     # kinematics encoder: 128 configurations × the paper's grippers, one call, each group at its DoF
     kin_names = [] if args.no_kin else [n for n in PAPER_GRIPPERS if n in names]
@@ -151,10 +152,33 @@ def main() -> None:
         jax.block_until_ready(kin_padded(net, q_pad))
         t_kin = median_time(lambda: jax.block_until_ready(kin_all(net, qs)), repeats=repeats)
         t_pad = median_time(lambda: jax.block_until_ready(kin_padded(net, q_pad)), repeats=repeats)
+        # the same work without the per-call dispatch of a 500-leaf module: K different batches in
+        # one compiled scan, time per batch (what a training step or a sampler pays inside its jit)
+        K = 32 if jax.default_backend() == "gpu" else 2
+        qk = {n: jnp.asarray(rng.uniform(-1, 1, (K, 128, registry.get(n).n_dofs)), jnp.float32) for n in kin_names}
+        qk_pad = jnp.asarray(rng.uniform(-1, 1, (K, 128 * len(kin_names), D)), jnp.float32)
+
+        def scanned(body):
+            def run(net, xs):
+                def step(c, x):
+                    out = body(net, x)
+                    return c + sum(jnp.sum(tok[..., 0, 0]) for tok, _ in jax.tree.leaves(out, is_leaf=lambda z: isinstance(z, tuple))), None
+                return jax.lax.scan(step, jnp.float32(0), xs)[0]
+            return eqx.filter_jit(run)
+
+        kin_scan = scanned(lambda net, qs: {n: jax.vmap(lambda u, _n=n: net.encode_kinematics(_n, u))(q) for n, q in qs.items()})
+        pad_scan = scanned(lambda net, q: {"p": jax.vmap(lambda u: net.encode_kinematics(largest, u))(q)})
+        jax.block_until_ready(kin_scan(net, qk))
+        jax.block_until_ready(pad_scan(net, qk_pad))
+        d_kin = median_time(lambda: jax.block_until_ready(kin_scan(net, qk)), repeats=repeats) / K
+        d_pad = median_time(lambda: jax.block_until_ready(pad_scan(net, qk_pad)), repeats=repeats) / K
         res["kinematics_encoder"] = {"grippers": kin_names, "configs": 128 * len(kin_names), "ms": t_kin * 1e3,
-                                     "padded_ms": t_pad * 1e3, "padded_to": largest}
-        print(f"kinematics encoder, {128 * len(kin_names)} configurations ({', '.join(kin_names)}): {t_kin * 1e3:.2f} ms;"
-              f" padded to {largest} ({D} DoF): {t_pad * 1e3:.2f} ms → ratio {t_pad / t_kin:.2f}×", flush=True)
+                                     "padded_ms": t_pad * 1e3, "padded_to": largest,
+                                     "in_scan_ms": d_kin * 1e3, "padded_in_scan_ms": d_pad * 1e3}
+        print(f"kinematics encoder, {128 * len(kin_names)} configurations ({', '.join(kin_names)}): {t_kin * 1e3:.2f} ms"
+              f" per call, {d_kin * 1e3:.2f} ms per batch inside a compiled loop of {K};"
+              f" padded to {largest} ({D} DoF): {t_pad * 1e3:.2f} / {d_pad * 1e3:.2f} ms → ratio {t_pad / t_kin:.2f}× / {d_pad / d_kin:.2f}×",
+              flush=True)
 
         # a mixed batch of the paper grippers, 100 grasps each, vs the same padded to the largest
         mixed = {n: grasps(rng, registry.get(n), args.grasps, centre) for n in kin_names}
