@@ -5,10 +5,23 @@ from __future__ import annotations
 import json
 import os
 
+import numpy as np
 import pytest
+import trimesh
 from kinflow.core import SceneSpec, read_run
+from kinflow_testing import shared_assets
+from PIL import Image
 
 ARGS = ["--resolution", "64", "--points", "500", "--max-objects", "3"]
+
+
+def _run_log(output: str) -> str:
+    return output.split("run log:")[1].split(")")[0].strip().replace("\n", "")
+
+
+def _same_cloud(a, b) -> bool:
+    with np.load(a, allow_pickle=False) as za, np.load(b, allow_pickle=False) as zb:
+        return sorted(za.files) == sorted(zb.files) and all(np.array_equal(za[k], zb[k]) for k in za.files)
 
 
 @pytest.fixture(scope="module")
@@ -35,8 +48,7 @@ def test_generate_then_resume(cli, tmp_path):
     assert r.exit_code == 0 and "1 written, 2 already there" in r.output, r.output
     assert all(out.joinpath(n).stat().st_mtime_ns == t for n, t in first.items())  # not rewritten
     assert not list(out.rglob("*.partial"))
-    log = r.output.split("run log:")[1].split(")")[0].strip().replace("\n", "")
-    run = read_run(log)
+    run = read_run(_run_log(r.output))
     assert run.config["seed"] == 3 and len(run.metrics) == 1
     assert json.loads((out / "generate.json").read_text())["seed"] == 3
 
@@ -50,13 +62,114 @@ def test_generate_refuses_other_settings(cli, tmp_path):
         cli("scenes", "generate", "--n", "1", "--seed", "2", "-o", str(out), *ARGS)
 
 
+def _picture(path) -> np.ndarray:
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+    with Image.open(path) as im:
+        return np.asarray(im.convert("RGB"), dtype=np.int16)
+
+
 def test_render_writes_a_png(cli, tmp_path):
     out = tmp_path / "scenes"
     assert cli("scenes", "generate", "--n", "1", "--seed", "5", "-o", str(out), *ARGS).exit_code == 0
-    png = tmp_path / "scene.png"
+    png, again = tmp_path / "scene.png", tmp_path / "raycast.png"
     r = cli("scenes", "render", str(out / "scene_000000.json"), "-o", str(png))
     assert r.exit_code == 0, r.output
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    first = _picture(png)
+    assert first.shape[0] >= 200 and first.shape[1] >= 400  # the scene beside its cloud
+    assert (first.std(axis=(0, 1)) > 10).all()  # not a blank canvas
     (out / "scene_000000.cloud.npz").unlink()  # without a cloud file it is ray-cast on the spot
-    r = cli("scenes", "render", str(out / "scene_000000.json"), "-o", str(png), "--resolution", "48")
+    r = cli("scenes", "render", str(out / "scene_000000.json"), "-o", str(again), "--resolution", "48")
     assert r.exit_code == 0, r.output
+    assert f"wrote {again}" in r.output.replace("\n", "")
+    second = _picture(again)
+    assert second.shape == first.shape and (second.std(axis=(0, 1)) > 10).all()
+    differ = np.abs(second - first).max(axis=2) > 30
+    assert 0 < differ.mean() < 0.5  # the same scene, another (coarser) cloud
+
+
+def test_resume_after_an_interrupted_run_matches_an_uninterrupted_one(cli, tmp_path):
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    assert cli("scenes", "generate", "--n", "3", "--seed", "8", "-o", str(whole), *ARGS).exit_code == 0
+    assert cli("scenes", "generate", "--n", "3", "--seed", "8", "-o", str(cut), *ARGS).exit_code == 0
+    # what a kill leaves: scene 1 written but not its cloud, scene 2 only as an unfinished temp file
+    (cut / "scene_000001.cloud.npz").unlink()
+    (cut / "scene_000002.json").unlink()
+    (cut / "scene_000002.cloud.npz").unlink()
+    (cut / ".scene_000002.json.x1y2z3.partial").write_text('{"schema_version": 1, "id": "sce')
+    r = cli("scenes", "generate", "--n", "3", "--seed", "8", "-o", str(cut), *ARGS)
+    assert r.exit_code == 0 and "2 written, 1 already there" in r.output, r.output
+    names = sorted(p.name for p in whole.glob("scene_*"))
+    assert len(names) == 6 and sorted(p.name for p in cut.glob("scene_*")) == names
+    for name in names:
+        if name.endswith(".json"):
+            assert (cut / name).read_bytes() == (whole / name).read_bytes(), name
+        else:
+            assert _same_cloud(cut / name, whole / name), name
+    assert not list(cut.rglob("*.partial"))
+
+
+def test_generate_from_a_folder_of_meshes(cli, tmp_path):
+    meshes = tmp_path / "meshes"
+    meshes.mkdir()
+    trimesh.creation.box(extents=(0.05, 0.04, 0.1)).export(meshes / "block.stl")
+    trimesh.creation.icosphere(2, radius=0.03).export(meshes / "ball.ply")
+    (meshes / "broken.obj").write_text("v 0 0 0\nf 1 1 1\n")
+    out = tmp_path / "scenes"
+    r = cli("scenes", "generate", "--n", "2", "--seed", "1", "--objects", str(meshes), "-o", str(out), *ARGS)
+    assert r.exit_code == 0, r.output
+    text = " ".join(r.output.split())
+    assert "warning: skipped mesh" in text and "broken.obj: no triangles in the file" in text
+    assert "2 written" in text
+    ids = set()
+    for k in range(2):
+        scene = SceneSpec.load(out / f"scene_{k:06d}.json")
+        ids |= {o.object.id for o in scene.objects} | {r.id for r in scene.removed}
+        for placed in scene.objects:
+            assert placed.object.source == f"mesh:{meshes}"
+            assert (out / placed.object.visual.path).is_file() and placed.object.visual.path.startswith("objects/")
+    assert ids and ids <= {"ball", "block"}
+    assert sorted(p.name for p in (out / "objects").iterdir()) == ["ball", "block"]
+    events = read_run(_run_log(r.output)).events
+    assert any(e["kind"] == "warning" and "broken.obj" in e["message"] for e in events)
+
+
+def test_object_counts_and_padding_options(cli, tmp_path):
+    from kinflow.core import KinflowError
+    from kinflow.datagen import PointCloudError
+
+    with pytest.raises(KinflowError, match="--min-objects 4 and --max-objects 3: need 1 <= --min-objects <= --max-objects"):
+        cli("scenes", "generate", "--n", "1", "-o", str(tmp_path / "bad"), "--min-objects", "4", "--max-objects", "3")
+    out = tmp_path / "few"
+    small = ["--resolution", "32", "--points", "50000", "--min-objects", "2", "--max-objects", "2"]
+    with pytest.raises(PointCloudError, match=r"fewer than the 50000 requested \(pass pad=True, or --pad"):
+        cli("scenes", "generate", "--n", "1", "--seed", "2", "-o", str(out), *small)
+    assert (out / "scene_000000.json").is_file() and not (out / "scene_000000.cloud.npz").exists()
+    r = cli("scenes", "generate", "--n", "1", "--seed", "2", "-o", str(out), *small, "--pad")  # resumes the same folder
+    assert r.exit_code == 0 and "1 written" in r.output, r.output
+    with np.load(out / "scene_000000.cloud.npz", allow_pickle=False) as z:
+        assert len(z["points"]) == 50_000 and 0 < z["valid"].sum() < 50_000
+    scene_cfg = json.loads((out / "generate.json").read_text())["scene"]
+    assert scene_cfg["n_objects"] == [2, 2] and scene_cfg["min_objects"] == 2  # --min-objects: the fewest kept
+    scene = SceneSpec.load(out / "scene_000000.json")
+    assert len(scene.objects) >= 2 or scene.provenance["warnings"]
+
+
+@pytest.mark.slow
+@pytest.mark.shared_assets
+def test_generate_from_ycb_with_default_hulls(cli, tmp_path):
+    """``--hulls auto`` on a YCB folder: CoACD with its default settings (cached for later runs)."""
+    root = shared_assets("objects/ycb_elpis")
+    ycb = tmp_path / "ycb"
+    ycb.mkdir()
+    (ycb / "014_lemon").symlink_to(root / "014_lemon", target_is_directory=True)
+    (ycb / "lemon.urdf").symlink_to(root / "lemon.urdf")
+    out = tmp_path / "scenes"
+    r = cli("scenes", "generate", "--n", "1", "--objects", str(ycb), "--hulls", "auto", "-o", str(out), *ARGS)
+    assert r.exit_code == 0, r.output
+    (placed,) = SceneSpec.load(out / "scene_000000.json").objects
+    assert placed.object.id == "ycb_014_lemon" and placed.object.source == "ycb:014_lemon"
+    assert 1 <= len(placed.object.collision) <= 16  # CoACD's cap, not the 64 V-HACD pieces
+    for ref in placed.object.collision:
+        hull = trimesh.load(out / ref.path, force="mesh")
+        assert len(hull.vertices) <= 64 and hull.is_watertight

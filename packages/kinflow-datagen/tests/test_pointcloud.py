@@ -105,6 +105,60 @@ def test_depth_image_and_noise(scene):
     assert p.shape == (hit.sum(), 3) and len(o) == len(p)
 
 
+def test_fibonacci_views(scene):
+    cloud = scene_point_cloud(scene, CloudConfig(views="fibonacci", n_points=None, **SMALL))
+    assert cloud.T_world_cameras.shape == (10, 4, 4) and cloud.intrinsics.shape == (10, 6)
+    eyes = cloud.T_world_cameras[:, :3, 3]
+    target = np.array([0.0, 0.0, scene.table.height + 0.05])
+    assert np.allclose(np.linalg.norm(eyes - target, axis=1), 0.75) and np.all(eyes[:, 2] > target[2])
+    assert len(np.unique(np.round(eyes, 6), axis=0)) == 10
+    assert set(np.unique(cloud.view)) == set(range(10))  # every camera sees something
+    seen = cloud.T_world_cameras[cloud.view][:, :3, 3]
+    assert np.all(np.einsum("nd,nd->n", cloud.normals, seen - cloud.points) > 0)  # each point faces its camera
+    ring = scene_point_cloud(scene, CloudConfig(n_points=None, **SMALL))
+    assert len(cloud) > len(ring)  # more views, more surface
+
+
+def test_depth_noise(scene, raw):
+    cfg = CloudConfig(n_points=None, depth_noise=0.003, **SMALL)
+    noisy = scene_point_cloud(scene, cfg)
+    again = scene_point_cloud(scene, cfg)
+    other = scene_point_cloud(scene, cfg.model_copy(update={"seed": 1}))
+    assert np.array_equal(noisy.points, again.points) and not np.array_equal(noisy.points, other.points)
+    top = scene.table.height
+    exact_dz = np.abs(raw.points[raw.object_index == -1, 2] - top)
+    on_table = noisy.object_index == -1
+    T = noisy.T_world_cameras[noisy.view[on_table]]
+    ray = noisy.points[on_table] - T[:, :3, 3]
+    depth = np.einsum("nd,nd->n", ray, T[:, :3, 2])  # along the optical axis
+    # depth noise σ = 0.003 depth² moves a point along its ray: height changes by σ |ray_z| / depth
+    sigma_z = 0.003 * depth * np.abs(ray[:, 2])
+    dz = np.abs(noisy.points[on_table, 2] - top)
+    assert exact_dz.max() < 1e-5 and 0.55 < np.median(dz / sigma_z) < 0.8  # half-normal median: 0.674 σ
+    assert np.all(noisy.points[:, 2] >= top - 0.005)  # the crop still drops what fell below the table
+
+
+def test_keep_table_false(scene):
+    cfg = CloudConfig(n_points=None, voxel_size=0.0, **SMALL)
+    full = scene_point_cloud(scene, cfg)
+    objects = scene_point_cloud(scene, cfg.model_copy(update={"keep_table": False}))
+    assert len(objects) > 0 and np.all(objects.object_index >= 0)
+    assert np.all(objects.points[:, 2] > scene.table.height + 0.002)
+    above = (full.object_index >= 0) & (full.points[:, 2] > scene.table.height + 0.002)
+    assert np.array_equal(objects.points, full.points[above])  # the object points, none lost
+    assert np.array_equal(objects.object_index, full.object_index[above])
+
+
+def test_jax_fps_in_the_pipeline(scene):
+    cpu = scene_point_cloud(scene, CloudConfig(n_points=2000, **SMALL))
+    jx = scene_point_cloud(scene, CloudConfig(n_points=2000, fps="jax", **SMALL))
+    assert jx.points.shape == (2000, 3) and jx.valid.all() and jx.object_ids == cpu.object_ids
+    assert np.array_equal(jx.points[0], cpu.points[0])
+    same = (jx.points[:, None, :] == cpu.points[None, :, :]).all(-1).any(1)
+    assert same.mean() >= 0.995
+    assert set(np.unique(jx.object_index)) == set(np.unique(cpu.object_index))
+
+
 def test_npz_round_trip(raw, tmp_path):
     path = raw.save(tmp_path / "c.npz")
     with np.load(path, allow_pickle=False) as z:

@@ -6,8 +6,10 @@ import mujoco
 import numpy as np
 import pytest
 from kinflow.core import SceneSpec, TableSpec
-from kinflow.datagen import SceneConfig, generate_scene
+from kinflow.datagen import DatagenWarning, SceneConfig, generate_scene
+from kinflow.datagen._scenes import _attempt
 from kinflow.eval import scene_model
+from pydantic import ValidationError
 
 FAST = dict(max_settle_steps=1000, resettle_rounds=0)
 
@@ -47,8 +49,38 @@ def test_objects_that_fall_off_or_never_settle_are_removed(library):
     assert any("fell off the table" in r.reason for r in s.removed)
     restless = SceneConfig(n_objects=(2, 2), max_settle_steps=25, rest_checks=4, resettle_rounds=0, min_objects=0)
     s = generate_scene(library, seed=3, config=restless)
-    assert s.removed and all("did not come to rest within 25 settle steps" in r.reason
-                             for r in s.removed if "table" not in r.reason)
+    restless_reasons = [r.reason for r in s.removed if "did not come to rest" in r.reason]
+    assert len(s.removed) == 2 and not s.objects  # 25 steps allow one check: nothing can be at rest
+    assert len(restless_reasons) == 2
+    for reason in restless_reasons:
+        assert reason.startswith("did not come to rest within 25 settle steps (at rest means under 0.005 m/s and "
+                                 "0.1 rad/s for 4 consecutive checks 25 steps apart; it was for the last ")
+    assert any("for the last 1 check;" in r for r in restless_reasons)  # still, yet one check is not enough
+
+
+def test_config_errors_name_the_fields():
+    with pytest.raises(ValidationError, match=r"SceneConfig: n_objects must be \(low, high\) with 1 <= low <= high, "
+                                              r"got \(5, 3\)"):
+        SceneConfig(n_objects=(5, 3))
+    with pytest.raises(ValidationError, match=r"min_objects=4 can never be met when at most n_objects\[1\]=3"):
+        SceneConfig(n_objects=(1, 3), min_objects=4)
+    assert SceneConfig(n_objects=(1, 3), min_objects=3).min_objects == 3  # fewer dropped: redrawn
+
+
+def test_too_few_objects_after_every_attempt_is_recorded(library):
+    cfg = SceneConfig(n_objects=(3, 3), spawn_half_extent=0.15, area_half_extent=0.07, min_objects=3, max_attempts=3,
+                      **FAST)
+    kept = [len(_attempt(library, np.random.default_rng(np.random.SeedSequence([3, a])), cfg, None)[0])
+            for a in range(3)]
+    assert kept == [0, 1, 0]  # no attempt keeps 3; the second keeps the most
+    with pytest.warns(DatagenWarning, match=r"scene 'short' \(seed 3\) keeps 1 object, fewer than min_objects=3, "
+                                            r"after max_attempts=3 attempts; kept attempt 1"):
+        s = generate_scene(library, seed=3, config=cfg, scene_id="short")
+    assert len(s.objects) == 1 and s.provenance["attempt"] == 1
+    assert s.provenance["warnings"] == [
+        "scene 'short' (seed 3) keeps 1 object, fewer than min_objects=3, after max_attempts=3 attempts; "
+        "kept attempt 1, the one with the most"]
+    assert SceneSpec.model_validate_json(s.model_dump_json()).provenance["warnings"] == s.provenance["warnings"]
 
 
 def test_scene_round_trips_as_json(scene, tmp_path):

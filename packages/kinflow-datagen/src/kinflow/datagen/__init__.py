@@ -10,12 +10,14 @@ __version__ = "0.1.0"
 from ._cache import cache_root, hull_cache_dir
 from ._cameras import Camera, fibonacci_cameras, ring_cameras, single_camera
 from ._capture import CloudConfig, partial_point_cloud, scene_point_cloud
-from ._errors import DatagenError, MeshError, PointCloudError
+from ._errors import DatagenError, DatagenWarning, MeshError, PointCloudError
 from ._export import bundle_objects
 from ._fps import (
     farthest_point_sampling,
     farthest_point_sampling_cpu,
+    farthest_point_sampling_padded,
     farthest_point_sampling_reference,
+    fps_bucket,
 )
 from ._geometry import collision_meshes, object_mass, object_volume, primitive_mesh, visual_mesh
 from ._hulls import CoacdConfig, HullSet, convex_decomposition
@@ -35,6 +37,7 @@ __all__ = [
     "CloudConfig",
     "CoacdConfig",
     "DatagenError",
+    "DatagenWarning",
     "DepthImage",
     "HullSet",
     "MeshError",
@@ -51,8 +54,10 @@ __all__ = [
     "detect_source",
     "farthest_point_sampling",
     "farthest_point_sampling_cpu",
+    "farthest_point_sampling_padded",
     "farthest_point_sampling_reference",
     "fibonacci_cameras",
+    "fps_bucket",
     "generate_scene",
     "hull_cache_dir",
     "load_gso",

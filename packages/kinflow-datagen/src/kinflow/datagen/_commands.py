@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import json
 import time
+import warnings
 from pathlib import Path
-from typing import Optional
+from typing import Annotated, Optional
 
 import numpy as np
 import typer
@@ -52,6 +53,11 @@ def _flat(d, prefix: str = "") -> dict:
     return out
 
 
+# settings that may change between runs into one folder: how many scenes, and padding (it only
+# changes clouds that would otherwise have failed)
+_RESUMABLE = ("n", "start", "cloud.pad")
+
+
 def _check_manifest(out: Path, settings: dict) -> None:
     """Refuse to resume into a folder made with other settings; record the settings."""
     from ._errors import DatagenError
@@ -59,13 +65,28 @@ def _check_manifest(out: Path, settings: dict) -> None:
     path = out / "generate.json"
     if path.is_file():
         old, new = _flat(json.loads(path.read_text())), _flat(settings)
-        diff = [k for k in sorted(set(old) | set(new)) if k not in ("n", "start") and old.get(k) != new.get(k)]
+        diff = [k for k in sorted(set(old) | set(new)) if k not in _RESUMABLE and old.get(k) != new.get(k)]
         if diff:
             shown = ", ".join(f"{k} {old.get(k)!r} -> {new.get(k)!r}" for k in diff[:4])
             more = f" (+{len(diff) - 4} more)" if len(diff) > 4 else ""
             raise DatagenError(f"{path}: this folder was generated with other settings ({shown}{more}); "
                                "use another folder")
     atomic_write_bytes(path, json.dumps(settings, indent=1).encode())
+
+
+def _report(caught, log) -> None:
+    """Show datagen warnings (a skipped mesh, a scene short of objects) above the bar and log them."""
+    from kinflow.core.cli import console
+    from rich.markup import escape
+
+    from ._errors import DatagenWarning
+
+    for w in caught:
+        if issubclass(w.category, DatagenWarning):
+            console.print(f"[yellow]warning[/]: {escape(str(w.message))}", highlight=False)
+            log.event("warning", str(w.message))
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 @scenes_app.command("generate")
@@ -75,7 +96,8 @@ def generate(
     seed: int = typer.Option(0, "--seed", help="run seed; scene i gets a seed derived from (seed, i)"),
     out: Path = typer.Option(..., "-o", "--out", help="output folder"),
     start: int = typer.Option(0, "--start", help="index of the first scene"),
-    min_objects: int = typer.Option(1, help="fewest objects dropped per scene"),
+    min_objects: int = typer.Option(1, help="fewest objects a scene keeps: at least this many are dropped, and a scene "
+                                           "with fewer left after removals is redrawn (SceneConfig.min_objects)"),
     max_objects: int = typer.Option(7, help="most objects dropped per scene"),
     cloud: bool = typer.Option(True, "--cloud/--no-cloud", help="also write each scene's point cloud"),
     views: str = typer.Option("ring", help="ring (4 around the table), fibonacci (10 on a sphere) or single"),
@@ -84,6 +106,8 @@ def generate(
     points: int = typer.Option(15_000, help="points per cloud (farthest-point sampling)"),
     noise: float = typer.Option(0.0, help="depth noise std at 1 m (m)"),
     hulls: str = typer.Option("auto", help="auto, coacd or source (the hulls shipped with YCB / GSO)"),
+    pad: Annotated[bool, typer.Option("--pad/--no-pad", help="a cloud with fewer points than --points repeats its "
+                                      "points (marked invalid) instead of failing")] = False,
 ) -> None:
     """Generate N settled scenes (SceneSpec JSON + point cloud NPZ); re-running skips finished ones."""
     from kinflow.core.cli import console, run_log
@@ -96,20 +120,29 @@ def generate(
     )
 
     from ._capture import CloudConfig, scene_point_cloud
+    from ._errors import DatagenError, DatagenWarning
     from ._export import bundle_objects
     from ._scenes import SceneConfig, generate_scene
 
-    scene_cfg = SceneConfig(n_objects=(min_objects, max_objects))
+    if not 1 <= min_objects <= max_objects:
+        raise DatagenError(f"--min-objects {min_objects} and --max-objects {max_objects}: need "
+                           "1 <= --min-objects <= --max-objects")
+    scene_cfg = SceneConfig(n_objects=(min_objects, max_objects), min_objects=min_objects)
     cloud_cfg = CloudConfig(views=views, n_views=n_views, width=resolution, height=resolution, n_points=points,
-                            depth_noise=noise)
+                            depth_noise=noise, pad=pad)
     settings = {"objects": objects, "seed": seed, "hulls": hulls, "scene": scene_cfg.model_dump(mode="json"),
                 "cloud": cloud_cfg.model_dump(mode="json") if cloud else None, "n": n, "start": start}
     out.mkdir(parents=True, exist_ok=True)
     _check_manifest(out, settings)
+    for stale in [*out.glob(".scene_*.partial"), *out.glob("objects/*/.*.partial")]:
+        stale.unlink(missing_ok=True)  # temp files of a killed run (its atomic writes never finished)
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
     with run_log("scenes-generate", {**settings, "out": str(out)}) as log, Progress(*columns, console=console) as bar:
         task = bar.add_task("loading objects", total=None)
-        library = _library(objects, seed, hulls, lambda name: bar.update(task, description=f"objects: {name}"))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", DatagenWarning)
+            library = _library(objects, seed, hulls, lambda name: bar.update(task, description=f"objects: {name}"))
+        _report(caught, log)
         library = bundle_objects(library, out)
         log.event("objects", f"{len(library)} objects from {objects}", ids=[o.id for o in library])
         bar.update(task, description="scenes", total=n, completed=0)
@@ -125,7 +158,10 @@ def generate(
             if scene_path.is_file():
                 scene = SceneSpec.load(scene_path)
             else:
-                scene = generate_scene(library, scene_seed(seed, i), scene_cfg, scene_id=name, base_dir=out)
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always", DatagenWarning)
+                    scene = generate_scene(library, scene_seed(seed, i), scene_cfg, scene_id=name, base_dir=out)
+                _report(caught, log)
                 scene.save(scene_path)
             t1 = time.perf_counter()
             metrics = {"objects": len(scene.objects), "removed": len(scene.removed), "scene_s": t1 - t0}

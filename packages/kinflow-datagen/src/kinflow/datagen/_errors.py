@@ -21,3 +21,7 @@ class MeshError(DatagenError):
 
 class PointCloudError(DatagenError):
     """A point cloud is empty, holds NaNs or is too small for the request."""
+
+
+class DatagenWarning(UserWarning):
+    """Work went on with less than asked: a mesh skipped, a scene with fewer objects than wanted."""

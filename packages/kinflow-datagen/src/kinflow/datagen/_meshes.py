@@ -32,7 +32,10 @@ def load_mesh(path: str | Path, scale: float = 1.0) -> trimesh.Trimesh:
         raise MeshError(path, f"cannot read mesh ({type(exc).__name__}: {exc})") from None
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise MeshError(path, "no triangles in the file")
-    return clean_mesh(loaded.vertices * scale, loaded.faces)
+    mesh = clean_mesh(loaded.vertices * scale, loaded.faces)
+    if len(mesh.faces) == 0:
+        raise MeshError(path, f"no triangles in the file (all {len(loaded.faces)} faces are degenerate)")
+    return mesh
 
 
 def clean_mesh(vertices: np.ndarray, faces: np.ndarray) -> trimesh.Trimesh:
@@ -68,8 +71,8 @@ def check_mesh(mesh: trimesh.Trimesh, path: str | Path | None = None, *, min_ext
         MeshError: naming ``path``: largest extent outside [min_extent, max_extent] m (with a hint at
             the likely unit), too many defective edges, or a non-positive volume.
     """
-    ext = np.asarray(mesh.extents, dtype=float)
-    size = float(ext.max()) if len(ext) else 0.0
+    ext = np.asarray(mesh.extents if len(mesh.vertices) else np.zeros(3), dtype=float)
+    size = float(ext.max())
     if not np.isfinite(size) or size > max_extent or size < min_extent:
         hint = ""
         for factor, unit in ((0.001, "millimetres"), (0.01, "centimetres")):
@@ -99,10 +102,11 @@ def fibonacci_sphere(n: int) -> np.ndarray:
 
 
 def _hull(points: np.ndarray) -> trimesh.Trimesh:
-    try:
-        return trimesh.convex.convex_hull(points)
-    except Exception:  # flat or degenerate point set: joggle it
-        return trimesh.convex.convex_hull(points, qhull_options="QJ")
+    with np.errstate(invalid="ignore", divide="ignore"):  # a flat hull has no centre of mass
+        try:
+            return trimesh.convex.convex_hull(points)
+        except Exception:  # flat or degenerate point set: joggle it
+            return trimesh.convex.convex_hull(points, qhull_options="QJ")
 
 
 def simplify_hull(points: np.ndarray, max_vertices: int = MAX_HULL_VERTICES) -> trimesh.Trimesh:
@@ -116,7 +120,13 @@ def simplify_hull(points: np.ndarray, max_vertices: int = MAX_HULL_VERTICES) -> 
         points: (P, 3) points (e.g. a mesh piece's vertices).
     Returns:
         A convex, watertight mesh with ≤ ``max_vertices`` vertices.
+    Raises:
+        ValueError: ``max_vertices`` < 4 (no solid has fewer vertices).
+        MeshError: the result still has too many vertices (not expected: a hull's vertices are a
+            subset of the kept support points).
     """
+    if max_vertices < 4:
+        raise ValueError(f"simplify_hull: max_vertices must be at least 4, got {max_vertices}")
     hull = _hull(np.asarray(points, dtype=np.float64))
     v = hull.vertices
     if len(v) <= max_vertices:
@@ -133,7 +143,9 @@ def simplify_hull(points: np.ndarray, max_vertices: int = MAX_HULL_VERTICES) -> 
         else:
             hi = mid - 1
     out = _hull(v[supports(lo)])
-    assert len(out.vertices) <= max_vertices
+    if len(out.vertices) > max_vertices:
+        raise MeshError(None, f"simplify_hull: {len(out.vertices)} vertices after simplifying a hull of {len(v)}, "
+                              f"more than max_vertices={max_vertices}")
     return out
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -13,7 +14,7 @@ import trimesh
 from kinflow.core import MeshRef, ObjectSpec
 
 from ._cache import cache_root, mesh_digest, sha256_file, write_obj
-from ._errors import MeshError
+from ._errors import DatagenWarning, MeshError
 from ._hulls import CoacdConfig, convex_decomposition
 from ._meshes import MAX_HULL_VERTICES, check_mesh, load_mesh, mesh_files, simplify_hull
 
@@ -78,12 +79,23 @@ def mesh_object(path: str | Path, *, id: str | None = None, scale: float = 1.0, 
 
 
 def load_mesh_folder(folder: str | Path, *, scale: float = 1.0, density: float = DEFAULT_DENSITY,
-                     coacd: CoacdConfig = CoacdConfig(), progress: Progress = None, **kw) -> list[ObjectSpec]:
-    """Every mesh file in ``folder`` (and one level below), decomposed with CoACD (cached)."""
+                     coacd: CoacdConfig = CoacdConfig(), on_error: Literal["skip", "raise"] = "skip",
+                     progress: Progress = None, **kw) -> list[ObjectSpec]:
+    """Every mesh file in ``folder`` (and one level below), decomposed with CoACD (cached).
+
+    Args:
+        on_error: a file that fails the checks (unreadable, not watertight, implausible size) is
+            skipped with a :class:`DatagenWarning` naming it and the reason (``"skip"``), or
+            raises its :class:`MeshError` (``"raise"``).
+    Raises:
+        MeshError: no mesh files, or none of them usable.
+    """
+    if on_error not in ("skip", "raise"):
+        raise ValueError(f"load_mesh_folder: on_error must be 'skip' or 'raise', not {on_error!r}")
     files = mesh_files(folder)
     if not files:
         raise MeshError(folder, "no OBJ / STL / PLY / GLB meshes found")
-    out, seen = [], set()
+    out, seen, failed = [], set(), []
     for f in files:
         oid = object_id(f.stem if f.parent == Path(folder) else f"{f.parent.name}_{f.stem}")
         if oid in seen:
@@ -91,7 +103,15 @@ def load_mesh_folder(folder: str | Path, *, scale: float = 1.0, density: float =
         seen.add(oid)
         if progress:
             progress(oid)
-        out.append(mesh_object(f, id=oid, scale=scale, density=density, coacd=coacd, source=f"mesh:{folder}", **kw))
+        try:
+            out.append(mesh_object(f, id=oid, scale=scale, density=density, coacd=coacd, source=f"mesh:{folder}", **kw))
+        except MeshError as exc:
+            if on_error == "raise":
+                raise
+            failed.append(str(exc))
+            warnings.warn(f"skipped mesh {exc}", DatagenWarning, stacklevel=2)
+    if not out:
+        raise MeshError(folder, f"none of the {len(files)} mesh files is usable ({'; '.join(failed[:3])})")
     return out
 
 
@@ -105,7 +125,13 @@ def _ycb_masses(root: Path) -> dict[str, float]:
         mesh = tree.find(".//visual/geometry/mesh")
         m = tree.find(".//inertial/mass")
         if mesh is not None and m is not None:
-            masses[Path(mesh.get("filename", "")).parts[0]] = float(m.get("value"))
+            try:
+                value = float(m.get("value"))
+            except (TypeError, ValueError):
+                raise MeshError(urdf, f"<inertial><mass value=...> is {m.get('value')!r}, not a number") from None
+            if not value > 0:
+                raise MeshError(urdf, f"<inertial><mass value=...> is {value:g}; a mass must be positive (kg)")
+            masses[Path(mesh.get("filename", "")).parts[0]] = value
     return masses
 
 
@@ -115,7 +141,7 @@ def load_ycb(root: str | Path, *, hulls: Literal["coacd", "vhacd"] = "coacd", co
 
     Args:
         hulls: ``coacd`` decomposes ``textured.obj`` (cached); ``vhacd`` uses the pieces of the shipped
-            ``textured_vhacd.stl`` (fast, but 60–90 small hulls per object).
+            ``textured_vhacd.stl`` (fast, but 64–144 small hulls per object).
         names: only these folders (e.g. ``["025_mug"]``).
     """
     root = Path(root)
@@ -144,7 +170,11 @@ def _gso_meshes(model_xml: Path) -> tuple[Path, list[Path]]:
         root = ET.parse(model_xml).getroot()
     except ET.ParseError as exc:
         raise MeshError(model_xml, f"invalid MJCF ({exc})") from None
-    files = {m.get("name"): model_xml.parent / m.get("file") for m in root.iter("mesh")}
+    files = {}
+    for m in root.iter("mesh"):
+        if not m.get("file"):
+            raise MeshError(model_xml, f"<mesh name={m.get('name')!r}> has no file attribute")
+        files[m.get("name")] = model_xml.parent / m.get("file")
     visual, collision = None, []
     for g in root.iter("geom"):
         if g.get("type") != "mesh" or g.get("mesh") not in files:

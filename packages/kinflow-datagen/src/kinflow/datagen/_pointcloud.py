@@ -11,8 +11,8 @@ import numpy as np
 from ._cache import write_npz
 from ._errors import PointCloudError
 from ._fps import (
-    farthest_point_sampling,
     farthest_point_sampling_cpu,
+    farthest_point_sampling_padded,
     farthest_point_sampling_reference,
 )
 from ._raycast import TABLE_INDEX
@@ -99,6 +99,11 @@ class PointCloud:
                start: int = 0) -> PointCloud:
         """``n`` points by farthest-point sampling, in the order they were chosen.
 
+        Args:
+            method: ``cpu`` (fast, exact) or ``reference`` (NumPy loop) give the same indices; ``jax``
+                pads the cloud to :func:`fps_bucket` points (one compiled program per bucket and
+                ``n``) and may order near ties differently.
+
         Bad input: an empty cloud raises :class:`PointCloudError`; so does a cloud with fewer than ``n``
         points unless ``pad=True``, in which case every point is kept (in FPS order) and the order
         repeats cyclically up to ``n``, with ``valid`` False on the repeats. NaNs cannot occur (the
@@ -108,10 +113,11 @@ class PointCloud:
             raise PointCloudError(f"point cloud of scene '{self.scene_id}' is empty: nothing to sample")
         if len(self) < n and not pad:
             raise PointCloudError(f"point cloud of scene '{self.scene_id}' has {len(self)} points, fewer than the "
-                                  f"{n} requested (pass pad=True to repeat points)")
+                                  f"{n} requested (pass pad=True, or --pad to 'kinflow scenes generate', "
+                                  "to repeat points)")
         m = min(n, len(self))
         if method == "jax":
-            idx = np.asarray(farthest_point_sampling(self.points, m, start=start))
+            idx = farthest_point_sampling_padded(self.points, n, start)
         elif method == "reference":
             idx = farthest_point_sampling_reference(self.points, m, start)
         else:

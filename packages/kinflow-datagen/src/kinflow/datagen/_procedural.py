@@ -15,6 +15,7 @@ import trimesh
 from kinflow.core import MeshRef, ObjectSpec, PrimitiveGeom, atomic_write_bytes
 
 from ._cache import cache_root, sha256_file, write_obj
+from ._errors import DatagenError
 from ._geometry import primitive_volume
 from ._meshes import MAX_HULL_VERTICES, simplify_hull
 
@@ -201,6 +202,10 @@ def procedural_objects(n: int = 48, seed: int = 0, *, out_dir: str | Path | None
             out.append(ObjectSpec(id=oid, source=source, primitives=[shape], density=density))
             continue
         mesh, pieces = shape
+        for j, piece in enumerate(pieces):
+            if len(piece.vertices) > MAX_HULL_VERTICES:
+                raise DatagenError(f"procedural_objects: {oid} (seed {seed}): hull_{j:02d} has {len(piece.vertices)} "
+                                   f"vertices, more than the {MAX_HULL_VERTICES} a hull may have")
         folder = root / oid
         refs = []
         for name, m in [("visual", mesh)] + [(f"hull_{j:02d}", p) for j, p in enumerate(pieces)]:
@@ -209,7 +214,6 @@ def procedural_objects(n: int = 48, seed: int = 0, *, out_dir: str | Path | None
                 write_obj(path, m.vertices, m.faces)
             refs.append(MeshRef(path=str(path.resolve()), sha256=sha256_file(path)))
         hull_volume = sum(abs(p.volume) for p in pieces)
-        assert all(len(p.vertices) <= MAX_HULL_VERTICES for p in pieces)
         spec = ObjectSpec(id=oid, source=source, visual=refs[0], collision=refs[1:], density=density * volume / hull_volume)
         atomic_write_bytes(manifest, spec.model_dump_json(indent=1).encode())
         out.append(spec)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -10,8 +11,9 @@ import mujoco
 import numpy as np
 from kinflow.core import ObjectSpec, PlacedObject, Pose, RemovedObject, SceneSpec, TableSpec
 from kinflow.eval import SimOptions, scene_model
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from ._errors import DatagenWarning
 from ._geometry import collision_meshes
 from ._meshes import simplify_hull
 
@@ -36,8 +38,19 @@ class SceneConfig(BaseModel):
     angular_tol: float = Field(0.1, gt=0, description="rad/s")
     timestep: float = Field(0.002, gt=0)
     resettle_rounds: int = Field(2, ge=0, description="settle again after removals, at most this often")
-    min_objects: int = Field(1, ge=0, description="retry with a derived seed while fewer objects remain")
+    min_objects: int = Field(1, ge=0, description="objects a scene must keep after removals; fewer: redrawn "
+                                                  "from a derived seed, at most max_attempts times")
     max_attempts: int = Field(5, ge=1)
+
+    @model_validator(mode="after")
+    def _check_counts(self) -> SceneConfig:
+        lo, hi = self.n_objects
+        if not 1 <= lo <= hi:
+            raise ValueError(f"SceneConfig: n_objects must be (low, high) with 1 <= low <= high, got {self.n_objects}")
+        if self.min_objects > hi:
+            raise ValueError(f"SceneConfig: min_objects={self.min_objects} can never be met when at most "
+                             f"n_objects[1]={hi} objects are dropped")
+        return self
 
     def sim_options(self) -> SimOptions:
         return SimOptions(timestep=self.timestep)
@@ -111,7 +124,8 @@ def _settle(sim: _Sim, config: SceneConfig) -> tuple[np.ndarray, int, np.ndarray
     """Step until every object still in the table area is at rest.
 
     Returns:
-        at rest (O,) bool, steps taken, last (O, 2) linear and angular speeds.
+        (O,) consecutive checks each object has been under the tolerances (at rest: ``>= rest_checks``),
+        steps taken, last (O, 2) linear and angular speeds.
     """
     rest = np.zeros(len(sim.bodies), dtype=int)
     steps, speed = 0, np.zeros((len(sim.bodies), 2))
@@ -126,10 +140,10 @@ def _settle(sim: _Sim, config: SceneConfig) -> tuple[np.ndarray, int, np.ndarray
         in_area = (c[:, 2] > top - 0.02) & (np.abs(c[:, 0]) < lim) & (np.abs(c[:, 1]) < lim)
         if np.all((rest >= config.rest_checks) | ~in_area):  # the others are removed anyway
             break
-    return rest >= config.rest_checks, steps, speed
+    return rest, steps, speed
 
 
-def _classify(sim: _Sim, at_rest: np.ndarray, speed: np.ndarray, steps: int, config: SceneConfig) -> list[str | None]:
+def _classify(sim: _Sim, rest: np.ndarray, speed: np.ndarray, steps: int, config: SceneConfig) -> list[str | None]:
     w = sim.data.warning
     if any(w[k].number for k in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                                  mujoco.mjtWarning.mjWARN_BADQACC)):
@@ -142,9 +156,12 @@ def _classify(sim: _Sim, at_rest: np.ndarray, speed: np.ndarray, steps: int, con
             reasons.append(f"fell off the table (centre of mass at z = {z:.3f} m)")
         elif abs(x) >= lim or abs(y) >= lim:
             reasons.append(f"left the table area (x = {x:.3f}, y = {y:.3f} m; the limit is |x|, |y| < {lim:g} m)")
-        elif not at_rest[i]:
-            reasons.append(f"did not come to rest within {steps} settle steps "
-                           f"({speed[i, 0]:.3f} m/s, {speed[i, 1]:.3f} rad/s)")
+        elif rest[i] < config.rest_checks:
+            k = int(rest[i])
+            reasons.append(f"did not come to rest within {steps} settle steps (at rest means under {config.linear_tol:g} "
+                           f"m/s and {config.angular_tol:g} rad/s for {config.rest_checks} consecutive checks "
+                           f"{config.check_every} steps apart; it was for the last {k} check{'' if k == 1 else 's'}; "
+                           f"last speeds {speed[i, 0]:.3g} m/s, {speed[i, 1]:.3g} rad/s)")
         else:
             reasons.append(None)
     return reasons
@@ -171,11 +188,11 @@ def _attempt(objects: Sequence[ObjectSpec], rng: np.random.Generator, config: Sc
         steps += config.release_steps
         for j in range(i + 1, n):
             sim.put(j, parks[j], unit)
-    at_rest, settle_steps, speed = _settle(sim, config)
+    rest, settle_steps, speed = _settle(sim, config)
     steps += settle_steps
     kept, removed = list(range(n)), []
     for round_ in range(config.resettle_rounds + 1):
-        reasons = _classify(sim, at_rest, speed, settle_steps, config)
+        reasons = _classify(sim, rest, speed, settle_steps, config)
         poses = {i: sim.pose(j) for j, i in enumerate(kept)}
         bad = {i: r for i, r in zip(kept, reasons) if r is not None}
         removed += [RemovedObject(id=chosen[i].id, reason=r) for i, r in bad.items()]
@@ -184,7 +201,7 @@ def _attempt(objects: Sequence[ObjectSpec], rng: np.random.Generator, config: Sc
             break
         sim = _build([(chosen[i], Pose(pos=tuple(poses[i][0]), quat_wxyz=tuple(poses[i][1]))) for i in kept],
                      config, base_dir)
-        at_rest, settle_steps, speed = _settle(sim, config)
+        rest, settle_steps, speed = _settle(sim, config)
         steps += settle_steps
     placed = [PlacedObject(object=chosen[i], pose=_stable_pose(*poses[i])) for i in kept]
     return placed, removed, [o.id for o in chosen], steps
@@ -199,7 +216,9 @@ def generate_scene(objects: Sequence[ObjectSpec], seed: int, config: SceneConfig
     speed under the tolerances for ``rest_checks`` checks) or ``max_settle_steps``. Objects that
     fall off, end outside ``|x|, |y| < area_half_extent`` or never settle are removed with the
     reason in ``SceneSpec.removed``; the rest settle again. With fewer than ``min_objects`` left the
-    scene is redrawn from a derived seed (``provenance["attempt"]``).
+    scene is redrawn from a derived seed (``provenance["attempt"]``). When all ``max_attempts`` keep
+    too few, the attempt that kept the most is returned, with the shortfall in
+    ``provenance["warnings"]`` and a :class:`DatagenWarning`.
 
     Args:
         objects: the object library (``ObjectSpec``s with mesh paths relative to ``base_dir``).
@@ -209,15 +228,27 @@ def generate_scene(objects: Sequence[ObjectSpec], seed: int, config: SceneConfig
     """
     if not objects:
         raise ValueError("generate_scene: the object library is empty")
+    need = min(config.min_objects, len(objects))
+    best = None
     for attempt in range(config.max_attempts):
         rng = np.random.default_rng(np.random.SeedSequence([seed, attempt]))
-        placed, removed, dropped, steps = _attempt(objects, rng, config, base_dir)
-        if len(placed) >= min(config.min_objects, len(objects)):
+        result = _attempt(objects, rng, config, base_dir)
+        if best is None or len(result[0]) > len(best[1][0]):
+            best = (attempt, result)
+        if len(result[0]) >= need:
             break
+    attempt, (placed, removed, dropped, steps) = best
     from . import __version__
 
     provenance = {"generator": "kinflow.datagen.generate_scene", "version": __version__, "attempt": attempt,
                   "dropped": dropped, "sim_steps": steps, "timestep": config.timestep,
                   "config": config.model_dump(mode="json")}
-    return SceneSpec(id=scene_id or f"scene_{seed}", table=config.table, objects=placed, seed=seed,
+    sid = scene_id or f"scene_{seed}"
+    if len(placed) < need:
+        kept = f"{len(placed)} object{'' if len(placed) == 1 else 's'}"
+        message = (f"scene '{sid}' (seed {seed}) keeps {kept}, fewer than min_objects={config.min_objects}, "
+                   f"after max_attempts={config.max_attempts} attempts; kept attempt {attempt}, the one with the most")
+        provenance["warnings"] = [message]
+        warnings.warn(message, DatagenWarning, stacklevel=2)
+    return SceneSpec(id=sid, table=config.table, objects=placed, seed=seed,
                      provenance=provenance, removed=removed)
