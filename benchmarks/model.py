@@ -141,7 +141,11 @@ def main() -> None:
         q_pad = jnp.asarray(rng.uniform(-1, 1, (128 * len(kin_names), D)), jnp.float32)
 
         @eqx.filter_jit
-        def kin_all(net, qs):
+        def kin_all(net, qs):  # every gripper in one pass
+            return net.encode_kinematics_batch(qs)
+
+        @eqx.filter_jit
+        def kin_each(net, qs):  # one vmapped call per gripper, inside one jit
             return {n: jax.vmap(lambda u, _n=n: net.encode_kinematics(_n, u))(q) for n, q in qs.items()}
 
         @eqx.filter_jit
@@ -166,19 +170,26 @@ def main() -> None:
                 return jax.lax.scan(step, jnp.float32(0), xs)[0]
             return eqx.filter_jit(run)
 
-        kin_scan = scanned(lambda net, qs: {n: jax.vmap(lambda u, _n=n: net.encode_kinematics(_n, u))(q) for n, q in qs.items()})
+        kin_scan = scanned(lambda net, qs: net.encode_kinematics_batch(qs))
+        each_scan = scanned(lambda net, qs: {n: jax.vmap(lambda u, _n=n: net.encode_kinematics(_n, u))(q) for n, q in qs.items()})
         pad_scan = scanned(lambda net, q: {"p": jax.vmap(lambda u: net.encode_kinematics(largest, u))(q)})
         jax.block_until_ready(kin_scan(net, qk))
         jax.block_until_ready(pad_scan(net, qk_pad))
         d_kin = median_time(lambda: jax.block_until_ready(kin_scan(net, qk)), repeats=repeats) / K
         d_pad = median_time(lambda: jax.block_until_ready(pad_scan(net, qk_pad)), repeats=repeats) / K
+        jax.block_until_ready(kin_each(net, qs))
+        jax.block_until_ready(each_scan(net, qk))
+        t_each = median_time(lambda: jax.block_until_ready(kin_each(net, qs)), repeats=repeats)
+        d_each = median_time(lambda: jax.block_until_ready(each_scan(net, qk)), repeats=repeats) / K
         res["kinematics_encoder"] = {"grippers": kin_names, "configs": 128 * len(kin_names), "ms": t_kin * 1e3,
                                      "padded_ms": t_pad * 1e3, "padded_to": largest,
-                                     "in_scan_ms": d_kin * 1e3, "padded_in_scan_ms": d_pad * 1e3}
+                                     "in_scan_ms": d_kin * 1e3, "padded_in_scan_ms": d_pad * 1e3,
+                                     "per_gripper_vmaps_ms": t_each * 1e3, "per_gripper_vmaps_in_scan_ms": d_each * 1e3}
         print(f"kinematics encoder, {128 * len(kin_names)} configurations ({', '.join(kin_names)}): {t_kin * 1e3:.2f} ms"
               f" per call, {d_kin * 1e3:.2f} ms per batch inside a compiled loop of {K};"
               f" padded to {largest} ({D} DoF): {t_pad * 1e3:.2f} / {d_pad * 1e3:.2f} ms → ratio {t_pad / t_kin:.2f}× / {d_pad / d_kin:.2f}×",
               flush=True)
+        print(f"  the same as one vmapped call per gripper: {t_each * 1e3:.2f} / {d_each * 1e3:.2f} ms", flush=True)
 
         # a mixed batch of the paper grippers, 100 grasps each, vs the same padded to the largest
         mixed = {n: grasps(rng, registry.get(n), args.grasps, centre) for n in kin_names}

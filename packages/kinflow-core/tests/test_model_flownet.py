@@ -212,6 +212,16 @@ def test_single_vmapped_and_mixed_batches_agree(net):
         batched[name] = run(net, name, P, *(jnp.asarray(x, jnp.float32) for x in (T, q, t)))
         grasps[name] = tuple(jnp.asarray(x[0], jnp.float32) for x in (T, q, t))
     mixed = eqx.filter_jit(FlowNet.velocities)(net, scene0, grasps)
+    # every scene row at once, both grippers in one pass: each row's grasps read that row's scene
+    full = {}
+    for name in grasps:
+        T, q, t = (jnp.asarray(np.stack(x), jnp.float32) for x in zip(*[_grasps(rng, registry.get(name)) for _ in range(S)]))
+        full[name] = (scenes, T, q, t)
+    in_rows = eqx.filter_jit(FlowNet.velocities_in_rows)(net, full)
+    for name, (_, T, q, t) in full.items():
+        ref = run(net, name, P, T, q, t)
+        for k in range(3):
+            assert in_rows[name][k].shape == ref[k].shape and _rel(in_rows[name][k], ref[k]) < 1e-5
     T, q, t = grasps["franka"]
     single = eqx.filter_jit(FlowNet.velocity)(net, scene0, "franka", T[1], q[1], t[1])
     for k in range(3):
@@ -219,6 +229,23 @@ def test_single_vmapped_and_mixed_batches_agree(net):
         for name in grasps:
             assert mixed[name][k].shape == batched[name][k].shape[1:]  # each gripper at its own DoF
             assert _rel(mixed[name][k], batched[name][k][0]) < 1e-5
+
+
+def test_kinematics_batch_of_every_gripper_matches_one_configuration_at_a_time(net):
+    """encode() packs the joints and token graphs of several grippers (different B and DoF) into
+    shared arrays; each gripper's result must be what it gets alone, one configuration per call."""
+    rng = np.random.default_rng(9)
+    sizes = {"shadow": 3, "franka": 2, "dummy": 2, "dexee": 1}
+    qs = {n: jnp.asarray(rng.uniform(-1, 1, (b, registry.get(n).n_dofs)), jnp.float32) for n, b in sizes.items()}
+    packed = eqx.filter_jit(FlowNet.encode_kinematics_batch)(net, qs)
+    assert set(packed) == set(sizes)
+    for n, q in qs.items():
+        alone = eqx.filter_jit(lambda net, q, _n=n: jax.vmap(lambda u: net.encode_kinematics(_n, u))(q))(net, q)
+        D = registry.get(n).n_dofs
+        assert packed[n][0].shape == (sizes[n], D + 2, CFG.channels, CFG.dim) and packed[n][1].shape == (sizes[n], D + 2, 3)
+        assert _rel(packed[n][0], alone[0]) < 1e-5 and _rel(packed[n][1], alone[1]) < 1e-6
+    with pytest.raises(ValueError, match=r"^KinematicsEncoder: gripper 'franka' has 1 DoF, got q_norm of shape \(2, 3\)"):
+        net.encode_kinematics_batch({"franka": jnp.zeros((2, 3))})
 
 
 def test_errors_name_the_problem(net):

@@ -47,13 +47,22 @@ class FlowHead(eqx.Module):
 
     def __call__(self, g: GripperGraph, x: Float[Array, "n c d"], pos: Float[Array, "n 3"], t) -> tuple:
         """Tokens in the gripper frame → (ω_base (3,), v_base (3,), q̇ (D,))."""
-        dt = x.dtype
+        omega, v, qdot = self.apply_blocks([g], [x[None]], [pos[None]], [jnp.asarray(t, x.dtype)[None]])[0]
+        return omega[0], v[0], qdot[0]
+
+    def apply_blocks(self, graphs, xs, poss, ts) -> list[tuple]:
+        """Several grippers at once: block g holds B_g token graphs (xs[g] (B_g, n_g, C, d),
+        poss[g] (B_g, n_g, 3), ts[g] (B_g,)) → per block (ω (B_g, 3), v (B_g, 3), q̇ (B_g, D_g))."""
+        dt = xs[0].dtype
         with jax.named_scope("flow_head"):
-            t_enc = encode_time(jnp.asarray(t, dt), self.cfg)
-            edge = graph_scalars(self.rel_emb, g, dt)
+            conds = [encode_time(jnp.asarray(t, dt), self.cfg) for t in ts]
+            edges = [graph_scalars(self.rel_emb, g, dt) for g in graphs]
             for layer in self.layers:
-                x = layer.apply(x, pos, edge, t_enc)
-            omega = self.w_rot.astype(dt) @ x[0, :, 1:4]
-            v = self.w_trans.astype(dt) @ x[1, :, 1:4]
-            qdot = x[N_POSE:, :, 0] @ self.w_joint.astype(dt) + self.b_joint.astype(dt)
-        return omega, v, qdot
+                xs = layer.apply_blocks(xs, poss, edges, conds)
+            out = []
+            for x in xs:
+                omega = x[:, 0, :, 1:4].swapaxes(-1, -2) @ self.w_rot.astype(dt)
+                v = x[:, 1, :, 1:4].swapaxes(-1, -2) @ self.w_trans.astype(dt)
+                qdot = x[:, N_POSE:, :, 0] @ self.w_joint.astype(dt) + self.b_joint.astype(dt)
+                out.append((omega, v, qdot))
+        return out

@@ -38,7 +38,7 @@ class FlowNet(eqx.Module):
           unchanged; translating both leaves all three unchanged.
 
     Batching: every method handles one scene and one grasp; ``jax.vmap`` outside (or use
-    :meth:`velocities` for a dict gripper → grasps, one static-shape call per gripper, no padding).
+    :meth:`velocities` for a dict gripper → grasps: every gripper at its own DoF, no padding).
     """
 
     cfg: FlowNetConfig = eqx.field(static=True)
@@ -90,15 +90,52 @@ class FlowNet(eqx.Module):
         omega_b, v_b, qdot = self.head(self.kinematics_encoder.graph(gripper), x, pos, t)
         return R @ omega_b, R @ v_b / self.cfg.position_scale, qdot
 
+    def encode_kinematics_batch(self, q_norm: Mapping[str, Array]) -> dict[str, tuple[Array, Array]]:
+        """``{gripper: q_norm (B, D)}`` → ``{gripper: (tokens (B, D+2, C, dim), positions (B, D+2, 3))}``,
+        every gripper in one pass (see :meth:`KinematicsEncoder.encode`)."""
+        return self.kinematics_encoder.encode(q_norm)
+
     def velocities(
         self, scene: SceneFeatures, grasps: Mapping[str, tuple[Array, Array, Array]]
     ) -> dict[str, Velocity]:
-        """Mixed-gripper batch: ``{gripper: (T_scene_base (B,4,4), q_norm (B,D), t (B,))}`` →
-        ``{gripper: (ω (B,3), v (B,3), q̇ (B,D))}``; one vmapped call per gripper, each at its own DoF."""
+        """Mixed-gripper batch on one scene: ``{gripper: (T_scene_base (B,4,4), q_norm (B,D), t (B,))}``
+        → ``{gripper: (ω (B,3), v (B,3), q̇ (B,D))}``, each gripper at its own DoF (no padding)."""
+        rows = {}
+        for n, (T, q, t) in grasps.items():
+            T = jnp.asarray(T)
+            if T.ndim != 3 or T.shape[-2:] != (4, 4):
+                raise ValueError(f"FlowNet: T_scene_base of '{n}' must be (B, 4, 4), got {T.shape}")
+            t = jnp.broadcast_to(jnp.asarray(t, T.dtype), T.shape[:1])
+            rows[n] = (jax.tree.map(lambda a: a[None], scene), T[None], jnp.asarray(q, T.dtype)[None], t[None])
+        return {n: tuple(o[0] for o in v) for n, v in self.velocities_in_rows(rows).items()}
+
+    def velocities_in_rows(self, groups: Mapping[str, tuple[SceneFeatures, Array, Array, Array]]) -> dict[str, Velocity]:
+        """The general batch: ``{gripper: (scenes, T (n, G, 4, 4), q_norm (n, G, D), t (n, G))}`` with
+        ``scenes`` batched over the n rows (every leaf with a leading n axis); each of a row's G
+        grasps reads that row's scene. Returns ``{gripper: (ω (n, G, 3), v (n, G, 3), q̇ (n, G, D))}``.
+
+        The kinematics encoder and the flow head treat every gripper's token graphs in one pass
+        (shared arrays, no padding); the tensor field is vmapped over rows and grasps per gripper."""
+        names = list(groups)
+        if not names:
+            return {}
+        shape = {n: tuple(groups[n][1].shape[:2]) for n in names}
+        flat = lambda a: a.reshape((a.shape[0] * a.shape[1],) + a.shape[2:])  # noqa: E731  (D may be 0)
+        enc = self.kinematics_encoder.encode({n: flat(groups[n][2]) for n in names})
+        s = self.cfg.position_scale
+        xs = []
+        for n in names:
+            scenes, T, _, t = groups[n]
+            x, pos = (a.reshape(shape[n] + a.shape[1:]) for a in enc[n])
+            per_grasp = lambda sc: jax.vmap(lambda x_, p_, T_, t_: self.field(sc, x_, p_, T_[:3, :3], T_[:3, 3] * s, t_))  # noqa: E731
+            xs.append(flat(jax.vmap(lambda sc, *a: per_grasp(sc)(*a))(scenes, x, pos, T, t)))
+        graphs = [self.kinematics_encoder.graph(n) for n in names]
+        heads = self.head.apply_blocks(graphs, xs, [enc[n][1] for n in names], [flat(groups[n][3]) for n in names])
         out = {}
-        for name, (T, q, t) in grasps.items():
-            f = jax.vmap(lambda T_, q_, t_, _n=name: self.velocity(scene, _n, T_, q_, t_))
-            out[name] = f(jnp.asarray(T), jnp.asarray(q), jnp.asarray(t))
+        for n, (omega_b, v_b, qdot) in zip(names, heads):
+            R = flat(groups[n][1])[:, :3, :3]
+            omega, v = jnp.einsum("bij,bj->bi", R, omega_b), jnp.einsum("bij,bj->bi", R, v_b) / s
+            out[n] = tuple(a.reshape(shape[n] + a.shape[1:]) for a in (omega, v, qdot))
         return out
 
     def __call__(self, points: Float[Array, "n 3"], grasps: Mapping[str, tuple[Array, Array, Array]]) -> dict[str, Velocity]:

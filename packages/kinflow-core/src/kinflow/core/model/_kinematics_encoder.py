@@ -11,6 +11,8 @@ passing over the all-to-all token graph (edge types from the kinematic tree) mix
 
 from __future__ import annotations
 
+from typing import Mapping
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -85,38 +87,84 @@ class KinematicsEncoder(eqx.Module):
         raise ValueError(f"KinematicsEncoder: unknown gripper '{gripper}'; this network knows: {', '.join(self.names) or 'none'}")
 
     def __call__(self, gripper: str, q_norm: Float[Array, " dof"]) -> tuple[Float[Array, "n c d"], Float[Array, "n 3"]]:
-        cfg = self.cfg
-        g = self.graph(gripper)
-        emb: GripperEmbedding = self.embeddings[gripper]
+        """One configuration (vmap for more): tokens (D+2, C, dim) and positions (D+2, 3)."""
         q_norm = jnp.asarray(q_norm)
+        g = self.graph(gripper)
         if q_norm.shape != (g.n_dofs,):
             raise ValueError(f"KinematicsEncoder: gripper '{gripper}' has {g.n_dofs} DoF, got q_norm of shape {q_norm.shape}")
-        if not jnp.issubdtype(q_norm.dtype, jnp.floating):
-            q_norm = q_norm.astype(jnp.float32)
-        dt = q_norm.dtype
+        x, pos = self.encode({gripper: q_norm[None]})[gripper]
+        return x[0], pos[0]
+
+    def encode(self, q_norm: Mapping[str, Float[Array, "b dof"]]) -> dict[str, tuple[Float[Array, "b n c d"], Float[Array, "b n 3"]]]:
+        """A batch of every gripper at once: ``{gripper: q_norm (B_g, D_g)}`` → ``{gripper: (tokens
+        (B_g, D_g+2, C, dim), positions (B_g, D_g+2, 3))}``. Each gripper keeps its own DoF (no
+        padding); everything but the forward kinematics and the attention inside each token graph
+        runs once over the joints / tokens of all grippers."""
+        cfg = self.cfg
         C, L1 = cfg.channels, cfg.l_max + 1
+        names = list(q_norm)
+        qs = {}
+        for n in names:
+            g = self.graph(n)
+            q = jnp.asarray(q_norm[n])
+            if q.ndim != 2 or q.shape[1] != g.n_dofs:
+                raise ValueError(f"KinematicsEncoder: gripper '{n}' has {g.n_dofs} DoF, got q_norm of shape {q.shape} (need (B, {g.n_dofs}))")
+            qs[n] = q if jnp.issubdtype(q.dtype, jnp.floating) else q.astype(jnp.float32)
+        dt = jnp.result_type(*qs.values()) if qs else jnp.float32
         with jax.named_scope("kinematics_encoder"):
-            tokens = [emb.pose.astype(dt)]
-            positions = [jnp.zeros((N_POSE, 3), dt)]
-            if g.n_dofs:
-                lo, hi = const(g.lower, dt), const(g.upper, dt)
-                T = g.kin.dof_frames(lo + (q_norm + 1.0) * 0.5 * (hi - lo))
-                R, p = T[:, :3, :3], T[:, :3, 3] * cfg.position_scale
-                z = rotate(emb.joints.astype(dt), wigner_d(R, cfg.l_max))
-                par = np.asarray(g.parent, np.int32) + 1  # 0 → the anchor
-                zp = jnp.concatenate([emb.anchor.astype(dt)[None], z])[par]
-                pp = jnp.concatenate([jnp.zeros((1, 3), dt), p])[par]
+            joints = [n for n in names if self.graph(n).n_dofs]
+            h_of = {}
+            if joints:
+                Rs, ps, z0, anchors, par_idx = [], [], [], [], []
+                n_rows = sum(qs[n].shape[0] * self.graph(n).n_dofs for n in joints)
+                row, arow = 0, 0
+                for n in joints:
+                    g, emb, q = self.graph(n), self.embeddings[n], qs[n].astype(dt)
+                    B, D = q.shape
+                    lo, hi = const(g.lower, dt), const(g.upper, dt)
+                    T = jax.vmap(g.kin.dof_frames)(lo + (q + 1.0) * 0.5 * (hi - lo))  # (B, D, 4, 4)
+                    Rs.append(T[..., :3, :3].reshape(B * D, 3, 3))
+                    ps.append(T[..., :3, 3].reshape(B * D, 3) * cfg.position_scale)
+                    z0.append(jnp.broadcast_to(emb.joints.astype(dt), (B, D, C, cfg.dim)).reshape(B * D, C, cfg.dim))
+                    anchors.append(jnp.broadcast_to(emb.anchor.astype(dt), (B, C, cfg.dim)))
+                    par = np.asarray(g.parent, np.int64)
+                    b = np.arange(B)[:, None]
+                    # parent rows in concat([z, anchors]): a joint's parent joint, or its graph's anchor
+                    par_idx.append(np.where(par[None, :] >= 0, row + b * D + par[None, :], n_rows + arow + b).reshape(-1))
+                    row, arow = row + B * D, arow + B
+                R, p = jnp.concatenate(Rs), jnp.concatenate(ps)
+                z = rotate(jnp.concatenate(z0), wigner_d(R, cfg.l_max))
+                idx = np.concatenate(par_idx).astype(np.int32)
+                zp = jnp.concatenate([z, *anchors])[idx]
+                pp = jnp.concatenate([p, jnp.zeros((arow, 3), dt)])[idx]
                 dims = jnp.asarray([2 * l + 1 for l in range(L1)], dt)
-                s = (dot_l(z, zp, cfg.l_max) / dims).reshape(g.n_dofs, C * L1)
+                s = (dot_l(z, zp, cfg.l_max) / dims).reshape(-1, C * L1)
                 rel = p - pp
                 enc = encode_distance(safe_norm(rel)[0], cfg)
-                att = jax.nn.sigmoid(self.gate(s)).reshape(g.n_dofs, C, L1)
+                att = jax.nn.sigmoid(self.gate(s)).reshape(-1, C, L1)
                 h = z * per_l(att, cfg.l_max) + self.dir_mod.apply(rel, jnp.concatenate([s, enc], -1))
-                tokens.append(h)
-                positions.append(p)
-            x = jnp.concatenate(tokens)
-            pos = jnp.concatenate(positions)
-            edge = graph_scalars(self.rel_emb, g, dt)
+                shapes = [(qs[n].shape[0], self.graph(n).n_dofs) for n in joints]
+                h_of = dict(zip(joints, zip(_split_rows(h, shapes), _split_rows(p, shapes))))
+            xs, poss, edges = [], [], []
+            for n in names:
+                g, emb = self.graph(n), self.embeddings[n]
+                B = qs[n].shape[0]
+                tok = jnp.broadcast_to(emb.pose.astype(dt), (B, N_POSE, C, cfg.dim))
+                pos = jnp.zeros((B, N_POSE, 3), dt)
+                if n in h_of:
+                    tok = jnp.concatenate([tok, h_of[n][0]], axis=1)
+                    pos = jnp.concatenate([pos, h_of[n][1]], axis=1)
+                xs.append(tok)
+                poss.append(pos)
+                edges.append(graph_scalars(self.rel_emb, g, dt))
             for layer in self.layers:
-                x = layer.apply(x, pos, edge)
-        return x, pos
+                xs = layer.apply_blocks(xs, poss, edges)
+        return {n: (x, pos) for n, x, pos in zip(names, xs, poss)}
+
+
+def _split_rows(a, shapes):
+    out, o = [], 0
+    for B, D in shapes:
+        out.append(a[o : o + B * D].reshape((B, D) + a.shape[1:]))
+        o += B * D
+    return out

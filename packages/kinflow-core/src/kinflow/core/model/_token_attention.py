@@ -61,21 +61,63 @@ class TokenLayer(eqx.Module):
 
     def apply(self, x, pos, edge, cond=None):
         """x (n, C, d) tokens, pos (n, 3), edge (n, n, E) static edge scalars (receiver i, sender j),
-        cond (n_cond,) or None (e.g. the time encoding) → x (n, C, d)."""
-        cfg, L1, n = self.cfg, self.cfg.l_max + 1, x.shape[0]
-        dt = x.dtype
+        cond (n_cond,) or None (e.g. the time encoding) → x (n, C, d). One graph: ``apply_blocks``
+        with a single block of batch 1."""
+        c = None if cond is None else [cond[None]]
+        return self.apply_blocks([x[None]], [pos[None]], [edge], c)[0][0]
+
+    def apply_blocks(self, xs, poss, edges, conds=None):
+        """Several token graphs at once, e.g. a batch of every gripper: block g holds B_g graphs of
+        n_g tokens — xs[g] (B_g, n_g, C, d), poss[g] (B_g, n_g, 3), edges[g] (n_g, n_g, E) (shared by
+        the block's graphs), conds[g] (B_g, n_cond) or None → list of (B_g, n_g, C, d).
+
+        Token-wise work (norms, linear maps, FCTP, feed-forward) and the edge MLP run once over
+        the tokens / edges of all blocks; only the attention inside each graph is per block."""
+        cfg, L1 = self.cfg, self.cfg.l_max + 1
+        dt = xs[0].dtype
+        shapes = [tuple(x.shape[:2]) for x in xs]
+        x = _flat(xs)
         h = self.ln1.apply(x)
-        r = jnp.where(jnp.eye(n, dtype=bool)[..., None], 0.0, pos[None, :, :] - pos[:, None, :])  # r_ij = p_j − p_i
-        dots = dot_l(self.q.apply(h)[:, None], self.k.apply(h)[None, :], cfg.l_max) / l_dims(cfg.l_max, dt)
-        s = jnp.concatenate([encode_distance(safe_norm(r)[0], cfg), dots.reshape(n, n, -1), edge.astype(dt)], axis=-1)
-        bias = None if cond is None else cond @ self.cond.astype(dt)
-        out = self.mlp(s, bias)
-        logits = out[..., : cfg.heads]
-        w_dir = out[..., cfg.heads :].reshape(n, n, cfg.dir_channels, L1)
-        w = jax.nn.softmax(logits, axis=1)  # (n, n, heads), over senders j
-        v = self.v.apply(h).reshape(n, cfg.heads, -1, h.shape[-1])  # per-node values, heads split C
-        agg_v = jnp.einsum("ijh,jhcd->ihcd", w, v).reshape(h.shape)
-        agg_d = attend(logits, dir_mod(w_dir, r, cfg.l_max, cfg.eps_dist))
-        agg = jnp.concatenate([agg_v, agg_d], axis=-2)
+        qs, ks, vs = (_split(a, shapes) for a in (self.q.apply(h), self.k.apply(h), self.v.apply(h)))
+        feats, rs, biases = [], [], []
+        for i, ((B, n), pos, q, k, edge) in enumerate(zip(shapes, poss, qs, ks, edges)):
+            r = jnp.where(jnp.eye(n, dtype=bool)[..., None], 0.0, pos[:, None, :, :] - pos[:, :, None, :])  # r_ij = p_j − p_i
+            dots = dot_l(q[:, :, None], k[:, None, :], cfg.l_max) / l_dims(cfg.l_max, dt)
+            e = jnp.broadcast_to(edge.astype(dt), (B, n, n, edge.shape[-1]))
+            feats.append(jnp.concatenate([encode_distance(safe_norm(r)[0], cfg), dots.reshape(B, n, n, -1), e], axis=-1))
+            rs.append(r)
+            if conds is not None:
+                b = conds[i] @ self.cond.astype(dt)  # (B, hidden): one vector for all edges of a graph
+                biases.append(jnp.broadcast_to(b[:, None, None, :], (B, n, n, b.shape[-1])))
+        edge_shapes = [(B, n * n) for B, n in shapes]
+        out = _split(self.mlp(_flat(feats, 3), None if conds is None else _flat(biases, 3)), edge_shapes)
+        aggs = []
+        for (B, n), o, r, v in zip(shapes, out, rs, vs):
+            o = o.reshape(B, n, n, -1)
+            logits = o[..., : cfg.heads]
+            w_dir = o[..., cfg.heads :].reshape(B, n, n, cfg.dir_channels, L1)
+            w = jax.nn.softmax(logits, axis=2)  # (B, n, n, heads), over senders j
+            vh = v.reshape(B, n, cfg.heads, -1, v.shape[-1])  # per-node values, heads split C
+            agg_v = jnp.einsum("bijh,bjhcd->bihcd", w, vh).reshape(B, n, -1, v.shape[-1])
+            agg_d = attend(logits, dir_mod(w_dir, r, cfg.l_max, cfg.eps_dist))
+            aggs.append(jnp.concatenate([agg_v, agg_d], axis=-2))
+        agg = _flat(aggs)
         x = x + self.proj.apply(agg) + self.fctp.apply(h, agg)
-        return x + self.ffn.apply(self.ln2.apply(x))
+        x = x + self.ffn.apply(self.ln2.apply(x))
+        return _split(x, shapes)
+
+
+def _flat(arrays, lead: int = 2):
+    """Concatenate arrays along their first ``lead`` axes merged into one."""
+    parts = [a.reshape((int(np.prod(a.shape[:lead])),) + a.shape[lead:]) for a in arrays]
+    return parts[0] if len(parts) == 1 else jnp.concatenate(parts)
+
+
+def _split(a, shapes):
+    """Inverse of ``_flat``: ``shapes`` are the merged leading shapes of each part."""
+    out, o = [], 0
+    for shp in shapes:
+        m = int(np.prod(shp))
+        out.append(a[o : o + m].reshape(tuple(shp) + a.shape[1:]))
+        o += m
+    return out

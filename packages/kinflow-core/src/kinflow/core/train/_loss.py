@@ -16,8 +16,9 @@ def normalizer(name: str):
     return lo, hi
 
 
-def group_loss(net, feats, centres, name, scene, poses, dofs, key, cfg: FlowConfig):
-    """Loss terms of one gripper group: ``scene`` (n,), ``poses`` (n, G, 4, 4), ``dofs`` (n, G, D)."""
+def group_inputs(feats, centres, name, scene, poses, dofs, key, cfg: FlowConfig):
+    """One gripper group's flow-matching sample: ``scene`` (n,), ``poses`` (n, G, 4, 4), ``dofs``
+    (n, G, D) → the network's inputs (row scenes, T_t, u_t, t, each (n, G, …)) and the targets."""
     n, G = poses.shape[:2]
     lo, hi = normalizer(name)
     u1 = 2.0 * (dofs - lo) / (hi - lo) - 1.0 if dofs.shape[-1] else dofs
@@ -30,39 +31,44 @@ def group_loss(net, feats, centres, name, scene, poses, dofs, key, cfg: FlowConf
     xt = interpolate(x0, x1, t)
     target = displacement(xt, x1)
     T = jnp.zeros((n * G, 4, 4), poses.dtype).at[:, :3, :3].set(xt.R).at[:, :3, 3].set(xt.p).at[:, 3, 3].set(1.0)
-
-    # vmap over the group's scene rows, then over their G grasps: each grasp reads its row's scene
-    # features in place (a per-grasp gather would copy the whole feature pyramid G times)
-    def row(f, T_, u_, t_):
-        return jax.vmap(lambda a, b, c: net.velocity(f, name, a, b, c))(T_, u_, t_)
-
+    # each grasp reads its row's scene features in place (a per-grasp gather would copy the whole
+    # feature pyramid G times)
     rows = jax.tree.map(lambda a: a[scene], feats)
     split = lambda a: a.reshape((n, G) + a.shape[1:])  # noqa: E731
-    pred = jax.vmap(row)(rows, split(T), split(xt.u), split(t))
-    pred = jax.tree.map(lambda a: a.reshape((n * G,) + a.shape[2:]), pred)
+    return (rows, split(T), split(xt.u), split(t)), target, t
+
+
+def group_loss(net, feats, centres, name, scene, poses, dofs, key, cfg: FlowConfig):
+    """Loss terms of one gripper group: ``scene`` (n,), ``poses`` (n, G, 4, 4), ``dofs`` (n, G, D)."""
+    inputs, target, t = group_inputs(feats, centres, name, scene, poses, dofs, key, cfg)
+    pred = jax.tree.map(lambda a: a.reshape((a.shape[0] * a.shape[1],) + a.shape[2:]), net.velocities_in_rows({name: inputs})[name])
     return loss_terms(pred, target, t, cfg)
 
 
 def batch_loss(net, batch: dict, key, cfg: FlowConfig):
     """Mean loss over every grasp of the batch (groups weighted by their grasp counts).
 
-    ``batch``: ``points`` (S, P, 3) and ``grippers`` {name: (scene (n,), poses, dofs)}.
+    ``batch``: ``points`` (S, P, 3) and ``grippers`` {name: (scene (n,), poses, dofs)}. All groups go
+    through the network in one pass (:meth:`FlowNet.velocities_in_rows`), each at its own DoF.
     """
-    import equinox as eqx
-
     points = batch["points"]
     feats = jax.vmap(net.encode_scene)(points)
     centres = jnp.mean(points, axis=1)
-    total, count, terms = 0.0, 0, {}
     names = sorted(batch["grippers"])
     keys = jax.random.split(key, len(names))
+    inputs, targets = {}, {}
     for k, name in zip(keys, names):
         scene, poses, dofs = batch["grippers"][name]
-        w = poses.shape[0] * poses.shape[1]
-        lt = group_loss(net, feats, centres, name, scene, poses, dofs, k, cfg)
+        inputs[name], *targets[name] = group_inputs(feats, centres, name, scene, poses, dofs, k, cfg)
+    preds = net.velocities_in_rows(inputs)
+    total, count, terms = 0.0, 0, {}
+    for name in names:
+        target, t = targets[name]
+        pred = jax.tree.map(lambda a: a.reshape((a.shape[0] * a.shape[1],) + a.shape[2:]), preds[name])
+        lt = loss_terms(pred, target, t, cfg)
+        w = t.shape[0]
         total = total + lt["loss"] * w
         count += w
         for key_, v in lt.items():
             terms[f"{name}/{key_}"] = v
-    del eqx
     return total / count, terms
