@@ -16,7 +16,7 @@ plugins:
   - search
 
 # index.md (the README) and cli.md (from the CLI's command tree) are made by the hooks at build time;
-# nav entries whose page does not exist yet (training, model, results) are left out by them.
+# a nav entry whose page does not exist fails `mkdocs build --strict` (validation.nav below).
 hooks:
   - docs/hooks/kinflow_docs.py
 
@@ -24,6 +24,8 @@ exclude_docs: |
   hooks/
 
 validation:
+  nav:
+    not_found: warn
   links:
     not_found: warn
     anchors: warn
@@ -53,3 +55,4 @@ nav:
   - Training: training.md
   - Benchmarks: benchmarks.md
   - Results: results.md
+  - Docs and releases: releasing.md

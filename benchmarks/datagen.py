@@ -1,9 +1,9 @@
 """Validated grasps per second, per gripper and stage: sampling (antipodal or contact matching) and the
 zero-gravity impulse test, on procedural objects, CPU or MJX.
 
-Run (GPU, through the device tool):
+Run (GPU machine, e.g. one H100 80 GB):
     python benchmarks/datagen.py --backend mjx --grippers dexee,allegro,shadow,franka --objects 4 --candidates 2048
-Run (CPU smoke run, this machine):
+Run (CPU smoke run):
     uv run python benchmarks/datagen.py --backend cpu --grippers dexee --objects 1 --candidates 32 --quick
 
 Per gripper, the first object pays the compilations (the sampler once per gripper; the MJX

@@ -1,8 +1,8 @@
 """Grasps judged per second, per protocol and gripper: CPU MuJoCo (process pool) and MJX.
 
-Run (CPU, this machine):
+Run (CPU):
     uv run python benchmarks/eval_throughput.py --backend cpu [--grippers franka,shadow] [--n 16]
-Run (MJX, on the GPU through the device tool; also measures CPU-vs-MJX agreement there):
+Run (MJX, on a GPU machine, e.g. one H100 80 GB; also measures CPU-vs-MJX agreement there):
     python benchmarks/eval_throughput.py --backend both --n 4096 --agreement 512
 
 Each gripper grasps a capsule placed by a rule read from its spec alone (no per-gripper tables):
@@ -15,7 +15,7 @@ simulated for the whole protocol (no early exit), so the figure is the full cost
 The baseline, printed as a ratio, is the physical limit of the same simulator: bare ``mj_step``
 in one C loop on the same model (steps/s ÷ steps per grasp × processes). The reference
 simulator's impulse test (one process, 2-core machine) ran Panda 5–6.5, Allegro 1.8–3.4 and
-DEX-EE 5–14 tests/s (anchor-facts.md).
+DEX-EE 5–14 tests/s (figures published with its code).
 """
 
 from __future__ import annotations

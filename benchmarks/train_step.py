@@ -2,7 +2,7 @@
 sampling time for 100 grasps of one gripper, with the default (reference-size) model.
 
 Run: python benchmarks/train_step.py [--grasps 128] [--points 15000] [--tiny]
-The reference figures on one H100 80GB (anchor facts) are printed beside ours as ratios:
+The reference implementation's published figures on one H100 80GB are printed beside ours as ratios:
 training step 0.71 s and 76.4 GB, 20-step sampling of 100 Shadow grasps 4.22 s, compile 277 s.
 """
 

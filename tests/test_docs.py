@@ -1,138 +1,79 @@
-"""The docs cannot drift: the site builds strictly, and every ``kinflow ...`` command line in README.md
-and docs/*.md names a real command path and real options (checked against the CLI's command tree,
-then run with ``--help`` appended, which parses the line without doing the work)."""
+"""The docs cannot drift (README.md, docs/*.md, every package's and plugin's README):
+
+- the site builds strictly, and every nav entry's page exists;
+- every ``kinflow ...`` line names a real command path and real options (checked against the CLI's
+  command tree, then parsed by the CLI itself with ``--help`` appended);
+- every ``python benchmarks/X.py ...`` line parses with that script's own argument parser;
+- the TOML shown is valid: docs/training.md's a ``TrainConfig`` with the defaults it claims,
+  docs/adding-a-gripper.md's the LEAP plugin's own ``pyproject.toml``;
+- package READMEs stand alone (links stay inside the package).
+
+That every command runs, and every Python block, is tests/test_docs_run.py.
+"""
 
 from __future__ import annotations
 
+import argparse
 import os
 import re
-import shlex
+import runpy
 import subprocess
 import sys
-from pathlib import Path
+import tomllib
 
 import pytest
-
-REPO = Path(__file__).resolve().parents[1]
-DOCS = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
-SHELL_LANGS = {"", "bash", "sh", "shell", "console", "text"}
-_FENCE = re.compile(r"^([ \t]*)(```+|~~~+)[ \t]*([\w+-]*)[^\n]*\n(.*?)^\1\2[ \t]*$", re.M | re.S)
-_INLINE = re.compile(r"(?<!`)`((?:uv run )?kinflow [^`]+)`(?!`)")
-
-
-def _shell_lines(text: str):
-    """(line number, command line) of every line of the shell-like fenced blocks; continuations joined."""
-    for m in _FENCE.finditer(text):
-        if m.group(3).lower() not in SHELL_LANGS:
-            continue
-        first = text.count("\n", 0, m.start(4)) + 1
-        pending, start = "", None
-        for k, line in enumerate(m.group(4).splitlines()):
-            start = first + k if not pending else start
-            if line.rstrip().endswith("\\"):
-                pending += line.rstrip()[:-1] + " "
-                continue
-            yield start, pending + line
-            pending = ""
-
-
-def _kinflow_argv(line: str) -> list[list[str]]:
-    """The ``kinflow`` invocations in a shell line (after ``$``, ``uv run``; split at pipes and ``&&``).
-
-    Synopsis brackets (``[--backend cpu|mjx]``) and ellipses are dropped: the test checks names only.
-    """
-    line = line.strip().removeprefix("$ ")
-    try:
-        tokens = shlex.split(line, comments=True)
-    except ValueError:
-        return []
-    out, cur = [], []
-    for t in tokens + ["&&"]:
-        if t in ("&&", "||", ";", "|"):
-            if cur:
-                out.append(cur)
-            cur = []
-        else:
-            cur.append(t)
-    found = []
-    for argv in out:
-        while argv[:2] == ["uv", "run"] or argv[:1] in (["env"], ["time"]):
-            argv = argv[2:] if argv[:2] == ["uv", "run"] else argv[1:]
-        if argv[:1] == ["kinflow"]:
-            argv = [a.strip("[]") for a in argv[1:]]
-            found.append([a for a in argv if a and a not in ("...", "…")])
-    return found
-
-
-def doc_commands() -> list[tuple[str, list[str]]]:
-    cmds = []
-    for doc in DOCS:
-        text = doc.read_text()
-        seen = set()
-        for lineno, line in _shell_lines(text):
-            for argv in _kinflow_argv(line):
-                cmds.append((f"{doc.relative_to(REPO)}:{lineno}", argv))
-                seen.add(tuple(argv))
-        fenced = _FENCE.sub(lambda m: "\n" * m.group(0).count("\n"), text)
-        for m in _INLINE.finditer(fenced):
-            for argv in _kinflow_argv(m.group(1)):
-                if tuple(argv) not in seen:
-                    cmds.append((f"{doc.relative_to(REPO)}:{fenced.count(chr(10), 0, m.start()) + 1}", argv))
-    return cmds
-
-
-COMMANDS = doc_commands()
+import yaml
+from doc_sources import (
+    BENCHMARKS,
+    COMMANDS,
+    DOCS,
+    REPO,
+    blocks,
+    command_tree,
+    invocations,
+    kinflow_argv,
+    kinflow_commands,
+    options,
+    rel,
+    resolve,
+    run_cli,
+    shell_lines,
+    unwrap,
+)
 
 
 @pytest.fixture(scope="module")
 def cli_tree():
-    import typer.main
-    from kinflow.core import cli
-
-    cli.load_command_plugins()
-    return typer.main.get_command(cli.app)
+    return command_tree()
 
 
-def _resolve(root, argv: list[str]):
-    """The command an argv names, and the arguments left for it; a typo names what exists."""
-    cmd, path, rest = root, ["kinflow"], list(argv)
-    while getattr(cmd, "commands", None) is not None and rest and not rest[0].startswith("-"):
-        name = rest.pop(0)
-        if name not in cmd.commands:
-            raise AssertionError(f"`{' '.join(path)} {name}`: no such command (has: {', '.join(sorted(cmd.commands))})")
-        cmd, path = cmd.commands[name], path + [name]
-    return cmd, path, rest
-
-
+# ------------------------------------------------------------------------------------ site
 def test_docs_have_kinflow_commands():
     assert len(COMMANDS) >= 10, COMMANDS
-    assert any(argv[:2] == ["eval", "run"] for _, argv in COMMANDS)
+    assert any(c.argv[:2] == ("eval", "run") for c in COMMANDS)
+    assert any(rel(d).startswith("plugins/") for d in DOCS) and any(rel(d).startswith("packages/") for d in DOCS)
 
 
-@pytest.mark.parametrize("where, argv", COMMANDS, ids=[f"{w} kinflow {' '.join(a)}"[:90] for w, a in COMMANDS])
-def test_doc_command_is_valid(where, argv, cli_tree, capsys, monkeypatch, tmp_path):
-    monkeypatch.setenv("KINFLOW_RUNS", str(tmp_path / "runs"))
-    cmd, path, rest = _resolve(cli_tree, argv)
-    root_opts = {o for p in cli_tree.params for o in (*p.opts, *p.secondary_opts)}
-    opts = {o for p in cmd.params for o in (*p.opts, *p.secondary_opts)} | root_opts | {"--help"}
-    for tok in rest:
-        if tok.startswith("-") and not re.fullmatch(r"-\d.*", tok):
-            name = tok.split("=", 1)[0]
-            assert name in opts, f"{where}: `{' '.join(path)}` has no option {name} (options: {', '.join(sorted(opts))})"
-    from kinflow.core.cli import main
-
-    with pytest.raises(SystemExit) as e:
-        main(argv + ["--help"])
-    out = capsys.readouterr()
-    assert e.value.code in (0, None), f"{where}: kinflow {' '.join(argv)} --help exited {e.value.code}:\n{out.err}"
-    assert "Usage" in out.out
+def _nav_pages(items):
+    for item in items:
+        if isinstance(item, str):
+            yield item
+        elif isinstance(item, dict):
+            for v in item.values():
+                yield from (_nav_pages(v) if isinstance(v, list) else _nav_pages([v]))
 
 
-def test_python_scripts_in_docs_exist():
-    for doc in DOCS:
-        for lineno, line in _shell_lines(doc.read_text()):
-            for script in re.findall(r"\bpython\s+(\S+\.py)\b", line):
-                assert (REPO / script).is_file(), f"{doc.relative_to(REPO)}:{lineno}: {script} does not exist"
+def test_every_nav_page_exists():
+    sys.path.insert(0, str(REPO / "docs" / "hooks"))
+    try:
+        from kinflow_docs import GENERATED
+    finally:
+        sys.path.pop(0)
+    nav = yaml.safe_load((REPO / "mkdocs.yml").read_text())["nav"]
+    pages = list(_nav_pages(nav))
+    assert "index.md" in pages and "cli.md" in pages
+    missing = [p for p in pages if p not in GENERATED and not (REPO / "docs" / p).is_file()]
+    assert not missing, f"mkdocs.yml nav names pages that do not exist under docs/: {missing}"
 
 
 @pytest.mark.slow
@@ -151,16 +92,123 @@ def test_mkdocs_build_strict(tmp_path):
     assert "Quickstart" in index and 'href="adding-a-gripper/"' in index  # the README, links into the site
 
 
+def test_package_readmes_stand_alone():
+    """Package READMEs are shown outside the repository (sdists, the package index): their links
+    point into the package itself or to a full URL, and each says how to install and use it."""
+    for doc in DOCS:
+        if not rel(doc).startswith(("packages/", "plugins/")):
+            continue
+        text = doc.read_text()
+        for target in re.findall(r"\]\(([^)\s#]+)", text):
+            if not re.match(r"^[a-z]+://", target):
+                real = (doc.parent / target).resolve()
+                assert real.is_relative_to(doc.parent.resolve()) and real.exists(), f"{rel(doc)}: link {target} leaves the package"
+        assert "pip install" in text and re.search(r"^```(python|bash)$", text, re.M), f"{rel(doc)}: no install / usage"
+
+# ------------------------------------------------------------------------------------ command names
+@pytest.mark.parametrize("c", COMMANDS, ids=[str(c)[:90] for c in COMMANDS])
+def test_doc_command_is_valid(c, cli_tree, capsys, monkeypatch, tmp_path):
+    monkeypatch.setenv("KINFLOW_RUNS", str(tmp_path / "runs"))
+    cmd, path, rest = resolve(cli_tree, c.argv)
+    root_opts = {o for p in cli_tree.params for o in (*p.opts, *p.secondary_opts)}
+    opts = {o for p in cmd.params for o in (*p.opts, *p.secondary_opts)} | root_opts | {"--help"}
+    for name in options(rest):
+        assert name in opts, f"{c.where}: `{' '.join(path)}` has no option {name} (options: {', '.join(sorted(opts))})"
+    out = run_cli([*c.argv, "--help"], capsys)
+    assert "Usage" in out
+
+
 def test_the_check_catches_drift(cli_tree, capsys):
     """A renamed command or option fails the check (so the docs test above means something)."""
     with pytest.raises(AssertionError, match="no such command"):
-        _resolve(cli_tree, ["grippers", "lst"])
-    cmd, _, rest = _resolve(cli_tree, ["eval", "run", "--grasp", "g.npz"])
+        resolve(cli_tree, ["grippers", "lst"])
+    cmd, _, rest = resolve(cli_tree, ["eval", "run", "--grasp", "g.npz"])
     assert "--grasp" not in {o for p in cmd.params for o in p.opts} and rest[0] == "--grasp"
-    assert _kinflow_argv("uv run kinflow eval run [--backend cpu|mjx] -o r/ | tee log  # note") == [
+    assert kinflow_argv("uv run kinflow eval run [--backend cpu|mjx] -o r/ | tee log  # note") == [
         ["eval", "run", "--backend", "cpu|mjx", "-o", "r/"]]
+    (c,) = kinflow_commands("kinflow scenes generate --n N -o DIR", "x", inline=False)
+    assert not c.concrete
+    (c,) = kinflow_commands("uv run kinflow grippers show leap", "x", inline=False)
+    assert c.concrete and c.argv == ("grippers", "show", "leap")
+    assert unwrap(["uv", "run", "--with", "torch", "python", "b.py"]) == ["python", "b.py"]
     from kinflow.core.cli import main
 
     with pytest.raises(SystemExit) as e:
         main(["eval", "run", "--grasp", "g.npz", "--help"])
     assert e.value.code == 2 and "No such option" in capsys.readouterr().err
+
+# ------------------------------------------------------------------------------------ benchmarks
+@pytest.mark.parametrize("where, script, args", BENCHMARKS, ids=[f"{w} {s}" for w, s, _ in BENCHMARKS])
+def test_benchmark_command_parses(where, script, args, monkeypatch, capsys):
+    """The script's own argparse parser accepts the documented arguments (found through --help)."""
+    path = REPO / script
+    assert path.is_file(), f"{where}: {script} does not exist"
+    parsers = []
+
+    def capture(self, args=None, namespace=None):
+        parsers.append(self)
+        raise SystemExit(0)
+
+    monkeypatch.setattr(argparse.ArgumentParser, "parse_args", capture)
+    monkeypatch.setattr(sys, "argv", [str(path), "--help"])
+    monkeypatch.setattr(sys, "path", list(sys.path))
+    with pytest.raises(SystemExit):
+        runpy.run_path(str(path), run_name="__main__")
+    sys.modules.pop("_common", None)
+    assert parsers, f"{script}: no argparse parser reached"
+    monkeypatch.undo()
+    parser = parsers[-1]
+    assert "usage" in parser.format_help()
+    try:
+        parser.parse_args(args)
+    except SystemExit:
+        pytest.fail(f"{where}: python {script} {' '.join(args)}: {capsys.readouterr().err.strip().splitlines()[-1]}")
+
+
+def test_docs_have_benchmark_commands():
+    assert {s for _, s, _ in BENCHMARKS} >= {"benchmarks/fk.py", "benchmarks/eval_throughput.py", "benchmarks/model.py"}
+
+
+def test_scripts_and_test_paths_in_docs_exist():
+    for doc in DOCS:
+        for lineno, line in shell_lines(doc.read_text()):
+            for argv in invocations(line):
+                if argv[:1] == ["python"] and len(argv) > 1 and argv[1].endswith(".py"):
+                    assert (REPO / argv[1]).is_file(), f"{rel(doc)}:{lineno}: {argv[1]} does not exist"
+                if argv[:1] == ["pytest"]:
+                    for a in argv[1:]:
+                        if not a.startswith("-") and ("/" in a or a.endswith(".py")) and argv[argv.index(a) - 1] != "-k":
+                            assert (REPO / a.split("::")[0]).exists(), f"{rel(doc)}:{lineno}: {a} does not exist"
+
+# ------------------------------------------------------------------------------------ TOML
+def test_training_toml_is_a_valid_config(tmp_path):
+    from kinflow.core.train import TrainConfig
+
+    path = tmp_path / "train.toml"
+    (block,) = [code for _, code in blocks((REPO / "docs" / "training.md").read_text(), {"toml"})]
+    path.write_text(block)
+    cfg = TrainConfig.from_file(path)
+    doc = tomllib.loads(block)
+    # "every field has the reference's default": all but the dataset and output folders
+    for key, value in doc.items():
+        if key in ("dataset", "out"):
+            continue
+        if isinstance(value, dict):
+            for k, v in value.items():
+                assert getattr(getattr(cfg, key), k) == v == getattr(type(getattr(cfg, key))(), k), f"[{key}] {k}"
+        else:
+            assert value == TrainConfig.model_fields[key].default, f"training.md: {key} = {value} is not the default"
+    o = cfg.optim
+    assert (o.init_lr, o.peak_lr, o.warmup_steps, o.end_lr, o.decay_steps) == (1e-4, 3e-4, 100, 8e-5, 10_000)  # the comment
+    m = cfg.model
+    assert (m.l_max, m.channels, m.n_points, m.stage_points) == (2, 64, 15_000, (2000, 200, 40))  # the comment
+
+
+def test_plugin_pyproject_in_docs_matches_the_plugin():
+    (block,) = [code for _, code in blocks((REPO / "docs" / "adding-a-gripper.md").read_text(), {"toml"})]
+    doc = tomllib.loads(block)
+    real = tomllib.loads((REPO / "plugins" / "kinflow-gripper-leap" / "pyproject.toml").read_text())
+    assert doc["project"]["name"] == real["project"]["name"]
+    assert doc["project"]["entry-points"] == real["project"]["entry-points"]
+    assert doc["build-system"] == real["build-system"]
+    assert doc["tool"]["hatch"]["build"]["targets"]["wheel"] == real["tool"]["hatch"]["build"]["targets"]["wheel"]

@@ -4,20 +4,17 @@
 - ``cli.md`` is the reference of every ``kinflow`` command, read from the CLI's own command tree
   after the ``kinflow.commands`` plugins have added theirs;
 - files outside ``docs/`` that a page links to (pictures under ``packages/*/docs``) are copied in;
-- nav entries of pages that do not exist (yet) are dropped, so optional pages appear once written.
 
 ``python docs/hooks/kinflow_docs.py`` prints the CLI reference.
 """
 
 from __future__ import annotations
 
-import logging
 import os
 import posixpath
 import re
 from pathlib import Path
 
-log = logging.getLogger("mkdocs.hooks.kinflow")
 REPO = Path(__file__).resolve().parents[2]
 GENERATED = ("index.md", "cli.md")
 ASSETS = "_repo"  # where files from outside docs/ go in the site
@@ -117,28 +114,6 @@ def _outside_links(docs_dir: Path) -> dict[str, Path]:
 
 
 # ------------------------------------------------------------------------------------ mkdocs events
-def on_config(config, **_):
-    docs = Path(config["docs_dir"])
-
-    def keep(item):
-        if isinstance(item, str):
-            return item if item in GENERATED or (docs / item).is_file() else None
-        if isinstance(item, dict):
-            kept = {}
-            for k, v in item.items():
-                v = [x for x in (keep(i) for i in v) if x is not None] if isinstance(v, list) else keep(v)
-                if v:
-                    kept[k] = v
-                else:
-                    log.info("nav: '%s' left out (no such page yet)", k)
-            return kept or None
-        return item
-
-    if config.get("nav"):
-        config["nav"] = [x for x in (keep(i) for i in config["nav"]) if x is not None]
-    return config
-
-
 def on_files(files, config, **_):
     from mkdocs.structure.files import File
 

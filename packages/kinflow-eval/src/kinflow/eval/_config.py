@@ -12,7 +12,7 @@ DIRECTIONS = ("+x", "-x", "+y", "-y", "+z", "-z")
 class EvalConfig(BaseModel):
     """Parameters of the three protocols (collision check, zero-gravity impulse test, lift test).
 
-    Defaults follow the reference protocol (``anchor-facts.md``); fields marked *kinflow* are
+    Defaults follow the reference implementation's protocol; fields marked *kinflow* are
     choices the reference leaves open. Override with ``EvalConfig(**overrides)`` or
     ``cfg.model_copy(update=...)``; the resolved config is written into every result and run log.
     """
