@@ -43,7 +43,7 @@ class FlowNetConfig(BaseModel):
     mlp_depth: int = Field(2, ge=2, description="layers of every scalar MLP (≥ 2: conditioning enters after the first)")
     ffn_multiplier: int = Field(1, ge=1, description="hidden channels of the gated feed-forwards, × their channels")
     relation_dim: int = Field(8, ge=1, description="width of the learned token-graph relation embeddings")
-    tp_channels: int = Field(16, ge=1, description="channels entering the fully connected tensor products")
+    tp_channels: int = Field(8, ge=1, description="channels of each input entering the fully connected tensor products")
     tp_mode: Literal["full", "channelwise"] = Field(
         "full", description="FCTP coupling: every channel pair with its own weights, or channel u with u only")
     dot_channels: int = Field(8, ge=1, description="channels whose per-ℓ dot products condition an edge")
