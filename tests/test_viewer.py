@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import socket
 import sys
 import urllib.request
@@ -172,6 +173,62 @@ def test_eval_report(tmp_path, files, open_view):
     v.gui["colour_by"].value = "collision"
     assert tuple(v.handles["/grasps/00002"].color) == OUTCOME_COLOURS["COLLISION"]
     assert "/scene/table" in v.nodes
+
+
+def demo_report(root, cloud):
+    """A ``kinflow demo``-style report folder: held-out scene beside it, two sampled Franka sets with
+    their verdicts (extra.outcome_*, extra.reason_*) and flow paths ending at t = 0.99."""
+    report, held = root / "report", root / "heldout"
+    report.mkdir(parents=True)
+    held.mkdir()
+    scene().save(held / "heldout.json")
+    (held / "heldout.cloud.npz").write_bytes(cloud.read_bytes())
+    times = np.tile([0.0, 1 / 3, 2 / 3, 0.99], (N, 1))
+    for mode, lift in (("guided", DEMO_LIFT), ("plain", [1, 1, 1, 1, 2])):
+        g = grasps()
+        reasons = ["held" if c == 0 else f"code_{c}" for c in lift]
+        extra = {**g.extra, "path_times": times, "outcome_lift": np.array(lift, np.int8), "reason_lift": np.array(reasons),
+                 "outcome_collision": np.array([int(c == 1) for c in lift], np.int8)}
+        GraspSet("franka", g.poses, g.dofs, g.object_ids, [int(c == 0) for c in lift], extra=extra).save(
+            report / f"franka-{mode}.npz")
+    rep = {"kind": "kinflow-demo", "heldout": {"scene": "../heldout/heldout.json", "cloud": "../heldout/heldout.cloud.npz"},
+           "grasp_files": {"franka": {"plain": "franka-plain.npz", "guided": "franka-guided.npz"}}}
+    (report / "report.json").write_text(json.dumps(rep))
+    return report
+
+
+DEMO_LIFT = [0, 3, 0, 1, 4]  # held, lost contact, held, collision, dropped
+
+
+def test_demo_report(tmp_path, files, open_view):
+    pytest.importorskip("kinflow.eval")
+    from kinflow.eval import Outcome
+
+    report = demo_report(tmp_path / "demo", files[2])
+    v = open_view(report)
+    names = set(v.nodes)
+    assert sorted(n for n in names if n.startswith("/grasps/")) == [f"/grasps/{i:05d}" for i in range(N)]
+    assert {"/cloud", "/scene/table", "/scene/objects/000_box", "/scene/objects/001_ycb_can", "/flow/path"} <= names
+    assert len(names) == N + 5 and v.handles["/cloud"].points.shape == (200, 3)
+    assert (v.n_grasps, v.n_steps) == (N, T) and "collision-aware guidance" in v.data.title
+    assert v.gui["colour_by"].value == "lift" and set(v.data.colourings) == {"labels", "lift", "collision"}
+    assert [tuple(v.handles[f"/grasps/{i:05d}"].color) for i in range(N)] == [
+        OUTCOME_COLOURS[Outcome(c).name] for c in DEMO_LIFT]
+    assert "t = 0.99" in v.gui["info"].content  # the sampler's last step, not 1
+    v.select(1, step=1)
+    assert "t = 0.33" in v.gui["info"].content and "lost_contact" in v.gui["info"].content
+    v.gui["colour_by"].value = "labels"
+    assert tuple(v.handles["/grasps/00002"].color) == LABEL_COLOURS[1]
+    assert tuple(v.handles["/grasps/00004"].color) == LABEL_COLOURS[0]
+
+    plain = open_view(report, grasps="franka-plain.npz")
+    assert "no guidance" in plain.data.title
+    assert tuple(plain.handles["/grasps/00000"].color) == OUTCOME_COLOURS["COLLISION"]
+    with pytest.raises(ViewerError, match="no sampled grasps for 'dexee' \\(grippers: franka\\)"):
+        view(report, gripper="dexee", port=free_port())
+    (tmp_path / "demo" / "heldout" / "heldout.cloud.npz").unlink()
+    with pytest.raises(ViewerError, match="report.json: field 'heldout.cloud'"):
+        view(report, port=free_port())
 
 
 def test_errors(tmp_path, files, monkeypatch):

@@ -151,3 +151,25 @@ def test_collision_correction_lifts_out_of_a_plane():
     np.testing.assert_allclose(np.asarray(y.p), [0.1, 0.2, 0.04], atol=1e-6)
     np.testing.assert_allclose(np.asarray(corr(y, jnp.asarray(0.9)).p), np.asarray(y.p), atol=1e-7)  # already clear
     np.testing.assert_allclose(np.asarray(corr(x, jnp.asarray(0.2)).p), np.asarray(x.p))
+
+
+def test_sampled_path_keeps_its_flow_times():
+    """A sampled trajectory becomes GraspSet extras whose times are the integrator's (ending at 0.99)."""
+    from kinflow.core import registry
+    from kinflow.core.flow import time_grid
+    from kinflow.core.train import to_grasp_set
+
+    spec = registry.get("franka")
+    cfg = FlowConfig()
+    x0 = sample_prior(jax.random.PRNGKey(2), 6, spec.n_dofs, jnp.zeros(3), cfg)
+    x1 = sample_prior(jax.random.PRNGKey(3), 6, spec.n_dofs, jnp.array([0.1, 0.0, 0.2]), cfg)
+    xf, path = integrate(lambda x, t: displacement(x, x1), x0, steps=5, t_max=0.99, return_path=True)
+    gs = to_grasp_set("franka", xf, path, scene_id="s", times=time_grid(5, 0.99))
+    assert gs.extra["path_poses"].shape == (6, 6, 4, 4) and gs.extra["path_dofs"].shape == (6, 6, spec.n_dofs)
+    np.testing.assert_allclose(gs.extra["path_times"], np.tile([0, 0.2, 0.4, 0.6, 0.8, 0.99], (6, 1)), atol=1e-12)
+    np.testing.assert_allclose(gs.extra["path_poses"][:, -1], gs.poses, atol=1e-6)
+    np.testing.assert_allclose(gs.extra["path_poses"][:, 0, :3, 3], np.asarray(x0.p), atol=1e-6)
+    np.testing.assert_allclose(gs.extra["path_dofs"][:, -1], gs.dofs, atol=1e-6)
+    assert np.array_equal(to_grasp_set("franka", xf, path).extra["path_times"], gs.extra["path_times"])  # the default
+    with pytest.raises(ValueError, match="times has 21 values for a path of 6 steps"):
+        to_grasp_set("franka", xf, path, times=time_grid(20))

@@ -6,7 +6,9 @@ grasp's DoF vector through the JAX FK, in the base frame, posed at ``T_scene_bas
 outcome) and, for a grasp file with a flow trajectory, ``/flow/path`` (the selected grasp's base
 positions from the prior, t = 0, to the grasp). A flow trajectory is stored in the GraspSet's extra
 fields: ``extra.path_poses`` (N, T, 4, 4), ``extra.path_dofs`` (N, T, D) and optionally
-``extra.path_times`` (N, T); step 0 is the prior sample, step T - 1 the grasp.
+``extra.path_times`` (N, T); step 0 is the prior sample, step T - 1 the grasp. Eval verdicts stored
+with the grasps, ``extra.outcome_<protocol>`` (N,) Outcome codes and optionally
+``extra.reason_<protocol>`` (N,) reasons (as ``kinflow demo`` writes them), colour them by outcome.
 
 Datasets are read by core (kinflow-datagen writes them); reports need kinflow-eval, imported only then.
 """
@@ -89,10 +91,37 @@ def _read_cloud(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
     return pts.astype(np.float32), None if obj is None else obj.astype(int).reshape(len(pts))
 
 
-def _labels(grasps: GraspSet) -> dict[str, Colouring]:
-    if grasps.labels is None:
-        return {}
-    return {"labels": Colouring(grasps.labels.astype(int), LABEL_COLOURS, LABEL_NAMES)}
+def _labels(grasps: GraspSet, *, need_eval: bool = False) -> dict[str, Colouring]:
+    """Colourings stored with the grasps: ``labels`` and each ``extra.outcome_<protocol>``.
+
+    Outcome names come from kinflow-eval: without it, outcome fields are left uncoloured unless
+    ``need_eval`` (then the missing package is the error).
+    """
+    out = {}
+    if grasps.labels is not None:
+        out["labels"] = Colouring(grasps.labels.astype(int), LABEL_COLOURS, LABEL_NAMES)
+    protocols = [k.removeprefix("outcome_") for k in grasps.extra if k.startswith("outcome_")]
+    if not protocols:
+        return out
+    try:
+        import importlib
+
+        ev = importlib.import_module("kinflow.eval")
+    except ImportError:
+        if need_eval:
+            _need("kinflow.eval", "kinflow-eval", "eval outcomes")
+        return out
+    colours = {int(o): OUTCOME_COLOURS.get(o.name, LABEL_COLOURS[-1]) for o in ev.Outcome}
+    names = {int(o): o.name.lower() for o in ev.Outcome}
+    order = {p: k for k, p in enumerate(MAIN_PROTOCOLS)}
+    for p in sorted(protocols, key=lambda p: (order.get(p, len(order)), p)):
+        codes = grasps.extra[f"outcome_{p}"]
+        reasons = grasps.extra.get(f"reason_{p}")
+        if codes.shape != (len(grasps),) or codes.dtype.kind not in "iu":
+            raise ViewerError(f"grasp file: extra.outcome_{p} must be ({len(grasps)},) integer Outcome codes, "
+                              f"got {codes.dtype} {codes.shape}")
+        out[p] = Colouring(codes.astype(int), colours, names, None if reasons is None else [str(r) for r in reasons])
+    return out
 
 
 def _load_scene(path: Path) -> SceneSpec:
@@ -184,14 +213,66 @@ def _load_report(folder: Path, grasps: Path | None, scene: Path | None, cloud: P
     return data
 
 
+DEMO_KIND = "kinflow-demo"
+GUIDANCE_NAMES = {"plain": "no guidance", "guided": "collision-aware guidance"}
+
+
+def _read_report(folder: Path) -> dict | None:
+    """The report.json of a folder as a dict, or None when it is not JSON of an object."""
+    import json
+
+    try:
+        rep = json.loads((folder / "report.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return rep if isinstance(rep, dict) else None
+
+
+def _load_demo(folder: Path, rep: dict, grasps: Path | None, gripper: str | None) -> ViewData:
+    """A ``kinflow demo`` report folder: the held-out scene, its cloud and one sampled grasp file
+    (``--gripper``'s collision-aware one by default; ``--grasps`` picks another), coloured by the
+    outcomes stored with it."""
+    where = folder / "report.json"
+    files, held_out = rep.get("grasp_files"), rep.get("heldout")
+    if not isinstance(files, dict) or not files:
+        raise ViewerError(f"{where}: field 'grasp_files' missing or empty (a demo report names its sampled grasp files)")
+    if not isinstance(held_out, dict) or not {"scene", "cloud"} <= set(held_out):
+        raise ViewerError(f"{where}: field 'heldout' must name the held-out 'scene' and 'cloud' files")
+    if grasps is None:
+        g = gripper or next(iter(files))
+        if g not in files:
+            raise ViewerError(f"{where}: no sampled grasps for '{g}' (grippers: {', '.join(files)})")
+        modes = files[g]
+        mode = "guided" if "guided" in modes else next(iter(modes))
+        grasps = folder / modes[mode]
+    else:
+        grasps = grasps if grasps.is_absolute() or grasps.is_file() else folder / grasps
+        mode = next((m for fs in files.values() for m, f in fs.items() if (folder / f).resolve() == grasps.resolve()), None)
+    scene_path, cloud_path = folder / held_out["scene"], folder / held_out["cloud"]  # relative to the report
+    for key, p in (("scene", scene_path), ("cloud", cloud_path)):
+        if not p.is_file():
+            raise ViewerError(f"{where}: field 'heldout.{key}': {p} not found")
+    if not grasps.is_file():
+        raise ViewerError(f"{grasps}: grasp file not found")
+    data = _load_files(None, scene_path, cloud_path, "")
+    data.grasps = GraspSet.load(grasps)
+    data.colourings = _labels(data.grasps, need_eval=True)
+    data.title = f"{folder} (demo report) · {data.grasps.gripper}" + (f" · {GUIDANCE_NAMES.get(mode, mode)}" if mode else "")
+    return data
+
+
 def load_view(path: str | Path, *, scene: str | Path | None = None, cloud: str | Path | None = None,
               grasps: str | Path | None = None, gripper: str | None = None) -> ViewData:
-    """Resolve PATH: a dataset folder (``scene`` = scene id), an eval report folder, a grasp file
-    (``scene`` = scene JSON), a scene JSON or a point-cloud NPZ."""
+    """Resolve PATH: a dataset folder (``scene`` = scene id), a ``kinflow demo`` report folder
+    (``gripper``, ``grasps``), an eval report folder, a grasp file (``scene`` = scene JSON), a scene
+    JSON or a point-cloud NPZ."""
     path = Path(path)
     if path.is_dir():
         if (path / "manifest.json").is_file():
             return _load_dataset(path, None if scene is None else str(scene), gripper)
+        rep = _read_report(path) if (path / "report.json").is_file() else None
+        if rep is not None and rep.get("kind") == DEMO_KIND:
+            return _load_demo(path, rep, None if grasps is None else Path(grasps), gripper)
         if (path / "report.json").is_file() or list(path.glob("*.npz")) and list(path.glob("eval-run-*.mcap")):
             return _load_report(path, None if grasps is None else Path(grasps), None if scene is None else Path(scene),
                                 None if cloud is None else Path(cloud))

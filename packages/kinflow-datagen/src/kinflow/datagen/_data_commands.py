@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import enum
 import json
 import time
 from pathlib import Path
@@ -177,31 +178,84 @@ def render(
     console.print(f"wrote {path}  (run log: {log.path})")
 
 
+class Device(enum.StrEnum):
+    cpu = "cpu"
+    gpu = "gpu"
+
+
+def _demo_grippers(arg: str) -> tuple[str, ...]:
+    """--grippers: known names with joints, each once, in the given order."""
+    from kinflow.core import KinflowError, registry
+
+    names = tuple(dict.fromkeys(s.strip() for s in arg.split(",") if s.strip()))
+    if not names:
+        raise typer.BadParameter("expected comma-separated gripper names, e.g. franka,dexee", param_hint="'--grippers'")
+    for n in names:
+        try:
+            spec = registry.get(n)
+        except KinflowError as exc:
+            raise typer.BadParameter(str(exc), param_hint="'--grippers'") from None
+        if not spec.n_dofs:
+            raise typer.BadParameter(f"gripper '{n}' has no joints; the demo trains grippers that grasp",
+                                     param_hint="'--grippers'")
+    return names
+
+
+def _need_gpu() -> None:
+    """Fail at once when JAX has no GPU backend (the GPU run would silently fall back to the CPU)."""
+    import jax
+
+    try:
+        n = len(jax.devices("gpu"))
+    except RuntimeError:
+        n = 0
+    if not n:
+        raise typer.BadParameter(f"JAX has no GPU backend here (it runs on {jax.default_backend()}); install JAX with "
+                                 "CUDA (pip install 'jax[cuda12]') or use --device cpu", param_hint="'--device'")
+
+
 def demo(
     out: Path = typer.Option(Path("kinflow-demo"), "-o", "--out", help="working and report folder"),
-    scenes: int = typer.Option(4, "--scenes", help="training scenes"),
+    scenes: Optional[int] = typer.Option(None, "--scenes", min=1, help="training scenes made first, before any extra "
+                                         "ones for a gripper short of held grasps (default 4; 16 with --device gpu)"),
     grippers: str = typer.Option("franka,dexee", "--grippers", help="comma-separated gripper names"),
-    minutes: float = typer.Option(3.0, "--minutes", help="training time budget"),
-    device: str = typer.Option("cpu", "--device", help="cpu or gpu (MJX judge, larger batches)"),
+    minutes: float = typer.Option(3.0, "--minutes", min=0.01, help="training time budget"),
+    device: Device = typer.Option(Device.cpu, "--device", case_sensitive=False,
+                                  help="cpu: the small run (tiny network, quick judge protocol, MuJoCo processes); "
+                                  "gpu: GPU-sized (reference network, 512 candidates, 128 grasps per scene, 256 "
+                                  "samples, MJX judge with the reference protocol); needs JAX with a GPU backend"),
     seed: int = typer.Option(0, "--seed"),
-    candidates: int = typer.Option(48, help="sampled grasps per object and gripper"),
-    points: int = typer.Option(2048, help="points per scene cloud"),
-    samples: int = typer.Option(32, help="grasps sampled per gripper on the held-out scene"),
+    candidates: Optional[int] = typer.Option(None, min=1, help="sampled grasps per object and gripper (default 48; 512 with --device gpu)"),
+    points: Optional[int] = typer.Option(None, min=64, help="points per scene cloud (default 2048; 8192 with --device gpu)"),
+    samples: Optional[int] = typer.Option(None, min=1, help="grasps sampled per gripper on the held-out scene "
+                                          "(default 32; 256 with --device gpu)"),
+    min_held: Optional[int] = typer.Option(None, "--min-held", min=1, help="held grasps each gripper needs before "
+                                           "training; extra scenes are made until it has them (default 12; 64 with --device gpu)"),
 ) -> None:
     """The whole pipeline, small: scenes → grasp data → training → sampling → evaluation → report."""
+    from pydantic import ValidationError
+
     from kinflow.core.cli import console
 
     from ._demo import DemoConfig, run_demo
+    from ._demo_report import result_line
 
-    if device not in ("cpu", "gpu"):
-        raise ValueError(f"--device must be cpu or gpu, not '{device}'")
-    cfg = DemoConfig(scenes=scenes, grippers=tuple(s.strip() for s in grippers.split(",")), minutes=minutes,
-                     device=device, seed=seed, candidates=candidates, points=points, samples=samples)
+    names = _demo_grippers(grippers)
+    if device == Device.gpu:
+        _need_gpu()
+    try:
+        cfg = DemoConfig.for_device(device.value, scenes=scenes, grippers=names, minutes=minutes, seed=seed,
+                                    candidates=candidates, points=points, samples=samples, min_held=min_held)
+    except ValidationError as exc:
+        e = exc.errors()[0]
+        field = str(e["loc"][0]) if e["loc"] else "points"
+        raise typer.BadParameter(e["msg"].removeprefix("Value error, "),
+                                 param_hint=f"'--{field.replace('_', '-')}'") from None
     rep = run_demo(out, cfg, console)
     console.rule("kinflow demo: done")
     for g, r in rep["results"].items():
         for mode, e in r.items():
-            njd = "–" if e["njd"] is None else f"{e['njd']:.3f}"
-            console.print(f"{g:8s} {('collision-aware' if mode == 'guided' else 'plain'):16s} success "
-                          f"{100 * e['success_rate']:5.1f} %  collision {100 * e['collision_rate']:5.1f} %  NJD {njd}")
-    console.print(f"report: {out / 'report' / 'README.md'}  ({rep['timings']['total_s'] / 60:.1f} min)")
+            console.print(result_line(g, mode, e), markup=False, highlight=False)
+    report = out / "report"
+    console.print(f"report: {report / 'README.md'}  ({rep['timings']['total_s'] / 60:.1f} min; "
+                  f"run logs in {report / 'logs'}; view it: kinflow view {report})", markup=False, highlight=False)

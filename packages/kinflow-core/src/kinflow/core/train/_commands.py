@@ -127,6 +127,7 @@ def sample_cmd(
 
     from .._registry import registry
     from ..cli import console, run_log
+    from ..flow import time_grid
     from ._sample import assign_objects, make_sampler, to_grasp_set
     from ._trainer import load_model
 
@@ -153,7 +154,7 @@ def sample_cmd(
                                return_path=path)
         res = sampler(jax.numpy.asarray(pts), jax.random.PRNGKey(seed))
         state, traj = res if path else (res, None)
-        gs = to_grasp_set(gripper, state, traj, scene_id=scene.stem)
+        gs = to_grasp_set(gripper, state, traj, scene_id=scene.stem, times=time_grid(steps, cfg.flow.t_max))
         if labels is not None:
             gs = assign_objects(gs, pts, *labels)
         gs.save(out)

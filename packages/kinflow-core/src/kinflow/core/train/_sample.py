@@ -9,7 +9,7 @@ import numpy as np
 from .._collision import collision_model
 from .._registry import registry
 from .._scene import GraspSet
-from ..flow import FlowConfig, GraspState, collision_correction, guided, integrate, sample_prior
+from ..flow import FlowConfig, GraspState, collision_correction, guided, integrate, sample_prior, time_grid
 
 
 def _field(net, feats, gripper: str, joints: bool):
@@ -73,7 +73,14 @@ def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), 
     return jax.jit(sample)
 
 
-def to_grasp_set(gripper: str, state: GraspState, path: GraspState | None = None, scene_id: str = "") -> GraspSet:
+def to_grasp_set(gripper: str, state: GraspState, path: GraspState | None = None, scene_id: str = "",
+                 times=None) -> GraspSet:
+    """Sampled states → a GraspSet; with ``path`` (T, N, …) also its flow trajectory as extra fields.
+
+    Args:
+        times: (T,) flow time of each path step (default: the sampler's schedule,
+            ``time_grid(T - 1)``, which ends at t_max = 0.99); stored as ``extra.path_times`` (N, T).
+    """
     spec = registry.get(gripper)
     R, p, u = (np.asarray(a, dtype=float) for a in (state.R, state.p, state.u))
     T = np.tile(np.eye(4), (len(p), 1, 1))
@@ -86,6 +93,10 @@ def to_grasp_set(gripper: str, state: GraspState, path: GraspState | None = None
         Tp[..., :3, :3], Tp[..., :3, 3] = Rp, pp
         extra["path_poses"] = np.swapaxes(Tp, 0, 1)
         extra["path_dofs"] = np.swapaxes(spec.denormalize(up) if spec.n_dofs else up, 0, 1)
+        ts = time_grid(Rp.shape[0] - 1) if times is None else np.asarray(times, dtype=float).reshape(-1)
+        if ts.shape != (Rp.shape[0],):
+            raise ValueError(f"to_grasp_set: times has {ts.shape[0]} values for a path of {Rp.shape[0]} steps")
+        extra["path_times"] = np.broadcast_to(ts, Rp.shape[1::-1]).copy()
     return GraspSet(gripper, T, q, gripper_version=spec.version, scene_id=scene_id, extra=extra)
 
 

@@ -1,0 +1,139 @@
+"""The demo's report: PNG renders (scenes, loss curve, sampled grasps) and the Markdown page."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+GUIDANCE = {"plain": "none", "guided": "collision-aware"}
+TRAIN_SCENE_RENDERS = 2  # training scenes drawn beside the held-out one
+GRASP_PANELS = 4  # held and failed grasps drawn per sampled set, each
+
+
+def _loss_png(log_path: Path, out: Path) -> Path | None:
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    from kinflow.core import read_run
+    from kinflow.core._render import save_figure
+
+    steps, loss = read_run(log_path).metric("loss")
+    if len(steps) == 0:
+        return None
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.plot(steps, loss, lw=1.2)
+    ax.set_yscale("log")
+    ax.set_xlabel("step")
+    ax.set_ylabel("flow-matching loss")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return save_figure(fig, out, 110)
+
+
+def render_report(report_dir: Path, out: Path, cfg, data: dict, train_log: Path, scene, cloud, held_dir: Path,
+                  results: dict) -> dict[str, list[str]]:
+    """Write the report's PNGs; returns their file names by kind (``scenes``, ``training``, ``grasps``)."""
+    from kinflow.core import SceneSpec, registry
+    from kinflow.core._dataset import Layout
+    from kinflow.eval import render_grasps
+
+    from ._pointcloud import PointCloud
+    from ._render import render_scene
+
+    images = {"scenes": [], "training": [], "grasps": []}
+    images["scenes"].append(render_scene(scene, cloud, report_dir / "scene-heldout.png", base_dir=held_dir).name)
+    lay = Layout(out / "data")
+    for sid in data["scenes"][:TRAIN_SCENE_RENDERS]:
+        p = render_scene(SceneSpec.load(lay.scene(sid)), PointCloud.load(lay.cloud(sid)),
+                         report_dir / f"scene-train-{sid}.png", base_dir=lay.scenes_dir)
+        images["scenes"].append(p.name)
+    loss = _loss_png(train_log, report_dir / "loss.png")
+    if loss is not None:
+        images["training"].append(loss.name)
+    for (g, mode), (gs, lift) in results.items():
+        held = lift.success
+        idx = [int(i) for i in np.flatnonzero(held)[:GRASP_PANELS]] + [int(i) for i in np.flatnonzero(~held)[:GRASP_PANELS]]
+        if not idx:
+            continue
+        reasons = lift.reasons
+        p = render_grasps(scene, registry.get(g), gs, idx, report_dir / f"{g}-{mode}-grasps.png",
+                          labels=["held" if held[i] else reasons[i] for i in idx], base_dir=held_dir,
+                          title=f"{g}, {GUIDANCE[mode]} guidance: {int(held.sum())} of {len(gs)} held "
+                                "(sampled on the held-out scene)")
+        images["grasps"].append(p.name)
+    return images
+
+
+def _pct(x) -> str:
+    return "–" if x is None else f"{100 * x:.1f}"
+
+
+def _njd(x) -> str:
+    return "–" if x is None else f"{x:.3f}"
+
+
+def result_line(g: str, mode: str, e: dict) -> str:
+    """One line of the summary the demo prints: success, collision rate and NJD of a sampled set."""
+    return (f"{g:8s} {GUIDANCE[mode] + ' guidance':26s} success {_pct(e['success_rate']):>5s} % "
+            f"[{_pct(e['success_ci95'][0])}, {_pct(e['success_ci95'][1])}]  collision {_pct(e['collision_rate']):>5s} %  "
+            f"NJD {_njd(e['njd'])}")
+
+
+def _judge(rep: dict) -> str:
+    j = rep["judge"]
+    c = j["config"]
+    if j["protocol"] == "quick":
+        return (f"Judged by kinflow-eval ({j['backend']}) with the **quick protocol** (`EvalConfig.quick()`: "
+                f"{c['close_steps']} closing steps, a {100 * c['lift_height']:g} cm lift over {c['lift_steps']} "
+                "steps), not the reference protocol, so these rates are not comparable with published ones.")
+    return f"Judged by kinflow-eval ({j['backend']}) with the reference protocol (`EvalConfig()`)."
+
+
+def markdown(rep: dict) -> str:
+    t, tr, d = rep["timings"], rep["training"], rep["dataset"]
+    loss = "–" if tr["final_loss"] is None else f"{tr['final_loss']:.3g}"
+    cfg = rep["config"]
+    first = "" if tr.get("first_step_s") is None else f", of which the first step, compiling, took {tr['first_step_s']:.0f} s"
+    lines = ["# kinflow demo report", "",
+             f"Trained the {tr['model']} flow network on {', '.join(rep['trained_on'])} for {tr['steps']} "
+             f"step{'' if tr['steps'] == 1 else 's'} ({cfg['minutes']:g} min budget{first}; final loss {loss}); "
+             f"sampled {cfg['samples']} grasps per gripper on a "
+             f"held-out scene ({', '.join(rep['heldout']['objects'])}), without and with collision-aware guidance "
+             "(the same prior samples for both).", "", _judge(rep), "",
+             "| gripper | guidance | success % [95 % CI] | collision % | NJD | held / sampled |",
+             "|---|---|---|---:|---:|---:|"]
+    for g, r in rep["results"].items():
+        for mode, e in r.items():
+            ci = e["success_ci95"]
+            lines.append(f"| {g} | {GUIDANCE[mode]} | {_pct(e['success_rate'])} [{_pct(ci[0])}, {_pct(ci[1])}] | "
+                         f"{_pct(e['collision_rate'])} | {_njd(e['njd'])} | {e['held']} / {e['n']} |")
+    lines += ["", "NJD (normalised joint diversity) is taken over the held grasps; – where fewer than two were held.",
+              "", f"## Dataset: {d['scenes']} scenes", "",
+              f"{cfg['scenes']} scenes of 1–7 procedural objects, then extra scenes of "
+              f"{cfg['topup_objects'][0]}–{cfg['topup_objects'][1]} objects for a gripper with fewer than "
+              f"{cfg['min_held']} held grasps, drawn from the objects it has impulse-stable grasps on.", "",
+              "| gripper | scenes | extra scenes | candidates | impulse-stable | collision-free | held |",
+              "|---|---:|---:|---:|---:|---:|---:|"]
+    for g, y in d["grippers"].items():
+        lines.append(f"| {g} | {int(y.get('scenes', 0))} | {rep['data']['extra_scenes'].get(g, 0)} | "
+                     f"{int(y.get('candidates', 0))} | {int(y.get('impulse_stable', 0))} | "
+                     f"{int(y.get('collision_free', 0))} | {int(y.get('held', 0))} |")
+    lines += ["", f"Time: data {t['data_s']:.0f} s, training {t['train_s']:.0f} s, sampling {t['sample_s']:.0f} s, "
+              f"evaluation {t['eval_s']:.0f} s, report {t['report_s']:.0f} s; total {t['total_s'] / 60:.1f} min.", ""]
+    img = rep["images"]
+    lines += ["## Scenes", "", "The held-out scene, then training scenes (geometry left, point cloud right):", ""]
+    lines += [f"![{Path(p).stem}]({p})" for p in img["scenes"]]
+    lines += ["", "## Training", ""] + [f"![{Path(p).stem}]({p})" for p in img["training"]]
+    lines += ["", "## Sampled grasps", "", "Up to four held and four failed grasps of each set, with the lift test's "
+              "verdict:", ""] + [f"![{Path(p).stem}]({p})" for p in img["grasps"]]
+    lines += ["", "## Files", "",
+              "The sampled grasps with their verdicts (`extra.outcome_lift`, `extra.outcome_collision`) and flow "
+              "paths (`extra.path_poses`, `extra.path_dofs`, `extra.path_times`): "
+              + ", ".join(f"`{f}`" for fs in rep["grasp_files"].values() for f in fs.values())
+              + ". `kinflow view` on this folder shows them on the held-out scene, coloured by outcome, with a "
+              "slider over flow time.", "", "Run logs (MCAP, open in Foxglove):", ""]
+    lines += [f"- [`{p}`]({p})" for p in rep["logs"]]
+    return "\n".join(lines) + "\n"
