@@ -143,17 +143,18 @@ def grippers_tour(out: Path = typer.Option(Path("kinflow-grippers"), "-o", "--ou
 # ---------------------------------------------------------------------------------- view
 @app.command("view")
 def view(
-    path: Path = typer.Argument(..., help="grasp file (.npz), dataset folder, eval report folder, scene .json or cloud .npz"),
+    path: Path = typer.Argument(..., help="grasp file (.npz), dataset folder, eval or demo report folder, scene .json or cloud .npz"),
     scene: Optional[str] = typer.Option(None, "--scene", help="scene JSON (grasp file, report) or scene id (dataset)"),
     cloud: Optional[Path] = typer.Option(None, "--cloud", help="point cloud NPZ (with 'points')"),
-    grasps: Optional[Path] = typer.Option(None, "--grasps", help="the grasp file of an eval report (default: from its run log)"),
-    gripper: Optional[str] = typer.Option(None, "--gripper", help="which gripper's grasps of a dataset scene"),
+    grasps: Optional[Path] = typer.Option(None, "--grasps", help="the grasp file of an eval report (default: from its "
+                                          "run log) or of a demo report (default: the collision-aware set)"),
+    gripper: Optional[str] = typer.Option(None, "--gripper", help="which gripper's grasps of a dataset scene or a demo report"),
     max_grasps: int = typer.Option(100, "--max-grasps", help="grasps drawn (the first ones)"),
     host: str = typer.Option("127.0.0.1", help="address to listen on (0.0.0.0 for other machines)"),
     port: int = typer.Option(8080, help="port (the next free one if taken)"),
     no_block: bool = typer.Option(False, "--no-block", help="build the scene, print its summary and exit (tests)"),
 ) -> None:
-    """Open grasps, a dataset scene or an eval report in the browser (viser): cloud, grippers, outcomes, flow."""
+    """Open grasps, a dataset scene, an eval or a demo report in the browser (viser): cloud, grippers, outcomes, flow."""
     from ._viewer import view as open_viewer
 
     v = open_viewer(path, scene=scene, cloud=cloud, grasps=grasps, gripper=gripper, max_grasps=max_grasps, host=host, port=port)
