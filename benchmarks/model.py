@@ -79,6 +79,7 @@ def main() -> None:
     ap.add_argument("--grippers", default=",".join(registry.names()))
     ap.add_argument("--json", default=None, help="also write the figures here")
     ap.add_argument("--no-kin", action="store_true", help="skip the kinematics-encoder and mixed-batch figures")
+    ap.add_argument("--no-velocity", action="store_true", help="skip the per-gripper flow evaluations")
     args = ap.parse_args()
     n_points = args.points or (3000 if args.reduced else 15_000)
     repeats = args.repeats or (3 if args.reduced else 7)
@@ -122,7 +123,7 @@ def main() -> None:
     vel = eqx.filter_jit(lambda net, scene, name, T, q, t: jax.vmap(lambda a, b, c: net.velocity(scene, name, a, b, c))(T, q, t))
     res["velocity"] = {}
     print(f"{'gripper':8s} {'DoF':>4s} {'flow eval ms':>13s} {'first call s':>13s} {'temp MiB':>9s} {'args+out+temp MiB':>18s}", flush=True)
-    for spec in specs:
+    for spec in [] if args.no_velocity else specs:
         T, q, t = grasps(rng, spec, args.grasps, centre)
         first, _ = timed_first(vel, net, scene, spec.name, T, q, t)
         dt = median_time(lambda: jax.block_until_ready(vel(net, scene, spec.name, T, q, t)), repeats=repeats, min_time=0)
