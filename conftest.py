@@ -7,3 +7,22 @@ import tempfile
 # build the same jitted programs compile them once.
 os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", tempfile.mkdtemp(prefix="kinflow-jax-cache-"))
 os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
+
+
+import gc  # noqa: E402
+import sys  # noqa: E402
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _release_compiled_programs():
+    """Free every compiled JAX program after each test module. XLA's CPU backend maps a few
+    memory regions per compiled program, and one test process compiles thousands: kept alive, they
+    reach the kernel's per-process limit on mappings (vm.max_map_count, 65,530 by default), where
+    the next compile fails and the process dies. Programs a later module needs are reloaded from
+    the session's persistent compilation cache above."""
+    yield
+    if "jax" in sys.modules:
+        sys.modules["jax"].clear_caches()
+        gc.collect()

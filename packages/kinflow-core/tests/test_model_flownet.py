@@ -57,21 +57,6 @@ def run(net, gripper, points, T, q, t):
     return _timed(f"velocity of {gripper}, {dt}", _velocity, net, gripper, scenes, T, q, t)
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _no_persistent_cache_writes():
-    """This module's programs are compiled here and nowhere else, so the session's persistent
-    compilation cache gains nothing from them; writing the network's gradient program into it
-    crashed the process (a segfault inside the cache write) late in a full test run."""
-    from jax.experimental.compilation_cache import compilation_cache as cc
-
-    was = jax.config.jax_enable_compilation_cache
-    jax.config.update("jax_enable_compilation_cache", False)
-    cc.reset_cache()  # the cache decides once whether it is used; make it look again
-    yield
-    jax.config.update("jax_enable_compilation_cache", was)
-    cc.reset_cache()
-
-
 @pytest.fixture(scope="module")
 def net():
     return FlowNet(CFG, registry.all(), key=jax.random.PRNGKey(0))
