@@ -37,7 +37,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _common import machine  # noqa: E402
 from kinflow.core import GraspSet, registry  # noqa: E402
 from kinflow.eval import EvalConfig  # noqa: E402
-from kinflow.eval._cpu_worker import _contacts, _place, _unstable, dynamic_chunk  # noqa: E402
+from kinflow.eval._cpu_worker import dynamic_chunk  # noqa: E402
 from kinflow.eval._job import GRIPPER  # noqa: E402
 from kinflow.eval._protocols import MJX_CYLINDER_SEGMENTS  # noqa: E402
 from kinflow.eval._schedule import decide_dynamic, impulse_schedule  # noqa: E402
@@ -96,48 +96,21 @@ def cpu_trace(job, model, batch, sched, spec, max_speed):
         (qpos, qvel, act, ctrl, mocap_pos, mocap_quat, qacc_warmstart); ``n_contacts`` (N, C);
         ``rel`` (N, 1 + C, 3) object position in the base frame; ``unstable`` (N, C).
     """
-    data = mujoco.MjData(model)
-    segs = sched.segments()
-    C = len(sched.labels)
-    n = len(batch)
+    C, n = len(sched.labels), len(batch)
     bb = base_body(model, spec)
-    out = {"state": [], "n_contacts": np.zeros((n, C), int), "rel": np.zeros((n, C + 1, 3)),
-           "unstable": np.zeros((n, C), bool), "penetration0": np.zeros(n)}
-    st = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_INTEGRATION))
-    saved = np.empty_like(st)
+    states = [[] for _ in range(n)]
+    rels = np.zeros((n, C + 1, 3))
 
-    def snap():
-        return tuple(np.array(x) for x in (data.qpos, data.qvel, data.act, data.ctrl, data.mocap_pos, data.mocap_quat,
-                                          data.qacc_warmstart))
+    def observe(i, check, model_, data):  # the judge's own loop calls this at the pose and each check
+        body = int(job.object_bodies[int(batch.target[i])])
+        rels[i, check + 1] = data.xmat[bb].reshape(3, 3).T @ (data.xpos[body] - data.xpos[bb])
+        states[i].append(tuple(np.array(x) for x in (data.qpos, data.qvel, data.act, data.ctrl, data.mocap_pos,
+                                                     data.mocap_quat, data.qacc_warmstart)))
 
-    def rel(body):
-        return data.xmat[bb].reshape(3, 3).T @ (data.xpos[body] - data.xpos[bb])
-
-    for i in range(n):
-        tgt = int(batch.target[i])
-        body = int(job.object_bodies[tgt])
-        _place(model, data, job, batch.base_pos[i], batch.base_quat[i], batch.qj[i], batch.ctrl_grasp[i])
-        states = [snap()]
-        out["rel"][i, 0] = rel(body)
-        c0, c1, R = batch.ctrl_grasp[i], batch.ctrl_closed, batch.R[i]
-        mocap0 = data.mocap_pos[job.mocap_id].copy()
-        for nsteps, alpha, lift, force, restore, save, check in segs:
-            if restore:
-                mujoco.mj_setState(model, data, saved, mujoco.mjtState.mjSTATE_INTEGRATION)
-            if len(job.actuator_ids):
-                data.ctrl[job.actuator_ids] = c0 + alpha * (c1 - c0)
-            data.mocap_pos[job.mocap_id] = mocap0 + (0.0, 0.0, lift)
-            data.xfrc_applied[body, :3] = R @ np.asarray(force)
-            mujoco.mj_step(model, data, nsteps)
-            if save:
-                mujoco.mj_getState(model, data, saved, mujoco.mjtState.mjSTATE_INTEGRATION)
-            if check >= 0:
-                out["n_contacts"][i, check] = _contacts(data, job.geom_owner, tgt)
-                out["unstable"][i, check] = _unstable(model, data, max_speed)
-                out["rel"][i, check + 1] = rel(body)
-                states.append(snap())
-        data.xfrc_applied[:] = 0
-        out["state"].append(states)
+    got = dynamic_chunk(job, batch, sched.segments(), C, reject_tol=None, max_speed=max_speed,
+                        stop_at_failure=False, observe=observe)
+    out = {"state": states, "n_contacts": got["n_contacts"].astype(int), "rel": rels,
+           "unstable": got["unstable"], "penetration0": got["penetration0"]}
     return out
 
 
@@ -447,10 +420,6 @@ def main() -> None:
         batch = grasp_batch(job, model, spec, grasps.subset(np.arange(k)), targets[:k])
         t0 = time.perf_counter()
         trace = cpu_trace(job, model, batch, sched, spec, cfg.max_speed)
-        check = dynamic_chunk(job, batch, sched.segments(), len(sched.labels), reject_tol=None, max_speed=cfg.max_speed,
-                              stop_at_failure=False)
-        assert np.array_equal(check["n_contacts"], trace["n_contacts"]), "trace differs from the CPU judge's loop"
-        trace["penetration0"] = check["penetration0"]
         print(f"(CPU trace of {k} grasps: {time.perf_counter() - t0:.1f} s)")
         world = MjxWorld(job, model, chunk=k)
         if "contacts" not in skip:

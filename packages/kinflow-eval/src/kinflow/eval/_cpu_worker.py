@@ -84,8 +84,11 @@ def _unstable(model, data, max_speed: float) -> bool:
 
 
 def dynamic_chunk(job, batch, segments, n_checks: int, *, reject_tol: float | None, max_speed: float,
-                  stop_at_failure: bool = True) -> dict[str, np.ndarray]:
-    """Run a protocol schedule (as :meth:`Schedule.segments`) for each grasp of ``batch``."""
+                  stop_at_failure: bool = True, observe=None) -> dict[str, np.ndarray]:
+    """Run a protocol schedule (as :meth:`Schedule.segments`) for each grasp of ``batch``.
+
+    ``observe(i, check, model, data)``, if given, sees grasp i's state at its pose (check -1) and
+    after each check (diagnostics; the judge passes none)."""
     model, data = _world(job)
     n, d = len(batch), len(job.dof_joint)
     out = {
@@ -103,6 +106,8 @@ def dynamic_chunk(job, batch, segments, n_checks: int, *, reject_tol: float | No
         pen, kind = _penetration(data, job.geom_owner, tgt)
         out["penetration0"][i], out["collision_kind"][i] = pen, kind
         out["object_z0"][i] = data.xpos[body, 2]
+        if observe is not None:
+            observe(i, -1, model, data)
         if reject_tol is not None and pen > reject_tol:
             continue
         c0, c1 = batch.ctrl_grasp[i], batch.ctrl_closed
@@ -127,6 +132,8 @@ def dynamic_chunk(job, batch, segments, n_checks: int, *, reject_tol: float | No
                 out["n_contacts"][i, check] = nc
                 out["contact"][i, check] = int(nc > 0)
                 out["object_z"][i, check] = data.xpos[body, 2]
+                if observe is not None:
+                    observe(i, check, model, data)
                 if stop_at_failure and (bad or nc == 0):
                     break
         data.xfrc_applied[:] = 0
