@@ -142,3 +142,23 @@ def test_overfit_one_object(toy, tmp_path):
     held_random = lift_test(ds.scene(sid), "franka", rand, ecfg).success.mean()
     print(f"lift test: sampled {held:.0%} held, random poses {held_random:.0%}")
     assert held >= max(0.2, held_random + 0.15), f"held {held:.0%} vs random poses {held_random:.0%}"
+
+
+def test_sampler_program_does_not_hold_the_weights():
+    """Two models of one configuration lower to the same sampling program (the weights are inputs,
+    not constants), so a freshly trained model reuses the compiled sampler from JAX's cache."""
+    from kinflow.core import registry
+    from kinflow.core.model import FlowNet
+    from kinflow.core.train import make_sampler
+
+    cfg = FlowNetConfig.tiny(n_points=512)
+    specs = [registry.get("franka"), registry.get("dummy")]
+    pts = jax.random.normal(jax.random.PRNGKey(0), (512, 3)) * 0.05
+    texts = []
+    for seed in (0, 1):
+        net = FlowNet(cfg, specs, key=jax.random.PRNGKey(seed))
+        texts.append(make_sampler(net, "franka", n=8, steps=2).lower(pts, jax.random.PRNGKey(0)).as_text())
+    assert texts[0] == texts[1]
+    # and the program does take the weights: a different architecture lowers differently
+    other = FlowNet(FlowNetConfig.tiny(n_points=512).model_copy(update={"hidden": 32}), specs, key=jax.random.PRNGKey(0))
+    assert make_sampler(other, "franka", n=8, steps=2).lower(pts, jax.random.PRNGKey(0)).as_text() != texts[0]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -31,6 +32,9 @@ def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), 
                  table_height: float | None = None, table_margin: float = 0.003, return_path: bool = False):
     """A jitted ``sample(points (P, 3), key) -> (GraspState, path or None)`` for one gripper.
 
+    The network enters the compiled program as an argument, not as constants: two trained models
+    of the same configuration share one program (and JAX's persistent compilation cache).
+
     ``table_height`` (scene-frame z of the support plane, e.g. ``scene.table.height``): with
     collision guidance on, grasps are also kept ``table_margin`` above that plane (closed-form lift
     of the lowest collision primitive), which the point cloud's sheet of table points alone cannot
@@ -40,7 +44,7 @@ def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), 
     use_dummy = dummy is not None and dummy in net.grippers and guidance != 1.0
     cm = collision_model(spec)
 
-    def sample(points, key):
+    def sample(net, points, key):
         feats = net.encode_scene(points)
         centre = jnp.mean(points, axis=0)
         k0, kc = jax.random.split(key)
@@ -70,7 +74,13 @@ def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), 
         return integrate(field, x0, steps=steps, method=method, t_max=flow.t_max, correction=correction,
                          return_path=return_path)
 
-    return jax.jit(sample)
+    compiled = eqx.filter_jit(sample)
+
+    def sampler(points, key):
+        return compiled(net, points, key)
+
+    sampler.lower = lambda points, key: compiled.lower(net, points, key)  # the program, for inspection
+    return sampler
 
 
 def to_grasp_set(gripper: str, state: GraspState, path: GraspState | None = None, scene_id: str = "",
