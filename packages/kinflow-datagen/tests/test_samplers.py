@@ -122,3 +122,37 @@ def test_dexterous_candidates_start_clear_of_the_object():
                               EvalConfig(), workers=1)
         rates[clearance] = float((res.info["penetration"][:, 0] > EvalConfig().collision_tolerance).mean())
     assert rates[0.002] <= 0.1 and rates[0.0] >= rates[0.002] + 0.2, rates
+
+
+def test_projected_targets_are_reachable_and_converge_more_often():
+    """'projected' targets lie within the seed's region, on the surface pushed out along the normal,
+    each near its own fingertip at the pre-shape; on a box the Shadow Hand (five fingertips, the
+    hardest to match to random points) gets several times more candidates that converge and start
+    clear of the object than with 'region' targets (measured 8–10 against 0–1 of 32 seeds)."""
+    from kinflow.datagen._contact_matching import _fps_np, _preshape, _projected
+
+    name = "shadow" if "shadow" in HANDS else HANDS[-1]
+    spec = registry.get(name)
+    box = trimesh.creation.box(extents=(0.06, 0.08, 0.10))
+    p, n = surface_samples(box, 6000, np.random.default_rng(0))
+    cfg = ContactMatchingConfig(seeds=32)
+    seeds = _fps_np(p, 32)
+    tp, tn, R0, t0 = _projected(spec, p, n, seeds, cfg, np.random.default_rng(1))
+    k = contact_centroids(spec, spec.q_open).shape[0]
+    assert tp.shape == (32, k, 3) and R0.shape == (32, 3, 3) and t0.shape == (32, 3)
+    on_surface = tp - cfg.target_offset * tn
+    assert np.all(np.linalg.norm(on_surface - p[seeds][:, None], axis=-1) < cfg.region_radius)
+    assert np.allclose(np.max(np.abs(on_surface) / np.array([0.03, 0.04, 0.05]), -1), 1.0, atol=1e-5)  # on a face
+    tips = np.einsum("nij,kj->nki", R0, contact_centroids(spec, _preshape(spec, cfg))) + t0[:, None]
+    own = np.linalg.norm(tips - on_surface, axis=-1)  # each fingertip to its own target
+    other = np.linalg.norm(tips[:, :, None] - on_surface[:, None], axis=-1).mean(-1)  # to all targets
+    assert np.median(own) < np.median(other)
+    from kinflow.core import ObjectSpec, PrimitiveGeom
+    from kinflow.datagen._grasp_data import GraspDataConfig, sample_candidates
+
+    obj = ObjectSpec(id="box", source="test", primitives=[PrimitiveGeom(kind="box", size=(0.03, 0.04, 0.05))], mass=0.2)
+    kept = {}
+    for mode in ("region", "projected"):
+        gcfg = GraspDataConfig(candidates_per_object=32, contact=cfg.model_copy(update={"targets": mode}))
+        kept[mode] = len(sample_candidates(spec, obj, gcfg, seed=0)[0])
+    assert kept["projected"] >= 6 and kept["projected"] >= 4 * max(kept["region"], 1), kept

@@ -14,6 +14,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field
 
 from kinflow.core import GripperSpec, collision_model, kinematics
@@ -30,6 +32,12 @@ class ContactMatchingConfig(BaseModel):
     target_offset: float = Field(0.02, ge=0, description="targets sit this far outside the surface (m)")
     target_draws: int = Field(16, ge=1, description="random target sets drawn per seed; the one whose normals "
                               "oppose best is kept (1: one draw, as the reference)")
+    targets: Literal["region", "projected"] = Field(
+        "projected", description="'region': each target a random surface point within ``region_radius`` of the seed "
+        "(the reference); 'projected': each fingertip's target the region point nearest to that fingertip with the "
+        "hand in its initial pose at ``preshape`` — targets the hand's own geometry can reach, one roll per draw")
+    preshape: float = Field(0.75, ge=0, le=1, description="'projected' targets: the fingers' start, as a fraction "
+                            "of the way from the open to the closed configuration; the optimiser starts there")
     init_distance: float = Field(0.05, gt=0, description="fingertips start this far off the surface (m)")
     steps: int = Field(150, gt=0)
     lr: float = Field(0.03, gt=0, description="AdamW learning rate of the first step (the reference: 0.005, constant)")
@@ -70,12 +78,13 @@ def _look_at(direction: np.ndarray, up_hint: np.ndarray) -> np.ndarray:
     return np.eye(3) + K + K @ K / (1 + c)
 
 
-def _initial_poses(spec, seeds_p, seeds_n, cfg, rng):
-    """Base poses with the approach axis along −normal and the fingertips ``init_distance`` off the seed."""
+def _initial_poses(spec, seeds_p, seeds_n, cfg, rng, q=None):
+    """Base poses with the approach axis along −normal and the fingertips (at ``q``, default the open
+    configuration) ``init_distance`` off the seed."""
     from ._gripper_frame import contact_centroids
 
     a = approach_axis(spec)
-    centroid = contact_centroids(spec, spec.q_open).mean(0)
+    centroid = contact_centroids(spec, spec.q_open if q is None else q).mean(0)
     th = rng.uniform(0, 2 * np.pi, size=len(seeds_n))
     rolls = np.asarray(so3_exp(jnp.asarray(-np.asarray(seeds_n) * th[:, None], jnp.float32)), float)  # one batched call
     Rs = np.einsum("nij,njk->nik", rolls, np.stack([_look_at(-n, a) for n in seeds_n]))
@@ -107,6 +116,71 @@ def _targets(points, normals, seeds, k, cfg, rng):
         tp.append(points[pick] + cfg.target_offset * normals[pick])
         tn.append(normals[pick])
     return np.asarray(tp), np.asarray(tn)
+
+
+def _projected(spec, points, normals, seeds, cfg, rng):
+    """Per seed, ``cfg.target_draws`` random rolls of the initial pose; in each, every fingertip's
+    target is the region point nearest to it at the pre-shape. The roll whose target normals
+    oppose best (smallest norm of their mean; ties to the nearer targets) is kept.
+
+    Returns:
+        targets (S, K, 3) offset outward, their normals (S, K, 3), initial rotations (S, 3, 3),
+        translations (S, 3).
+    """
+    from ._gripper_frame import contact_centroids
+
+    q0 = _preshape(spec, cfg)
+    tips = contact_centroids(spec, q0)  # (K, 3) base frame
+    m = cfg.target_draws
+    S = len(seeds)
+    sp, sn = points[seeds], normals[seeds]
+    # the fingertips' centroid starts midway through the object below the seed, so the fingers
+    # straddle it: depth = half the distance to the first opposite-facing surface along −normal
+    half = 0.5 * _through_depth(points, normals, sp, sn, cfg.region_radius)
+    start = sp - (half + cfg.init_distance)[:, None] * sn
+    R, t = _initial_poses(spec, np.repeat(start, m, 0), np.repeat(sn, m, 0), cfg, rng, q=q0)  # (S·m, …)
+    world = (np.einsum("nij,kj->nki", R, tips) + t[:, None]).reshape(S, m, -1, 3)  # (S, m, K, 3)
+    sq = np.einsum("ij,ij->i", points, points)
+    r2 = cfg.region_radius**2
+    tp, tn, Rk, tk = [], [], [], []
+    for i, s in enumerate(seeds):
+        if i % 128 == 0:
+            block = seeds[i : i + 128]
+            d2 = sq[block][:, None] + sq[None] - 2.0 * points[block] @ points.T
+        near = np.flatnonzero(d2[i % 128] < r2)
+        P = points[near]
+        w = world[i].reshape(-1, 3)
+        dd = np.einsum("ij,ij->i", w, w)[:, None] + np.einsum("ij,ij->i", P, P)[None] - 2.0 * w @ P.T
+        nn = near[np.argmin(dd, axis=1)].reshape(m, -1)  # (m, K)
+        gap = np.sqrt(np.maximum(np.min(dd, axis=1), 0)).reshape(m, -1).mean(1)
+        score = np.linalg.norm(normals[nn].mean(1), axis=-1) + gap / cfg.region_radius
+        b = int(np.argmin(score))
+        tp.append(points[nn[b]] + cfg.target_offset * normals[nn[b]])
+        tn.append(normals[nn[b]])
+        Rk.append(R[i * m + b])
+        tk.append(t[i * m + b])
+    return np.asarray(tp), np.asarray(tn), np.asarray(Rk), np.asarray(tk)
+
+
+def _through_depth(points, normals, sp, sn, cap, radius=0.01):
+    """(S,) distance from each seed along its −normal to the nearest surface sample within
+    ``radius`` of that line whose normal faces the other way (``cap`` where none)."""
+    out = np.full(len(sp), cap)
+    for i in range(len(sp)):
+        d = points - sp[i]
+        s = -(d @ sn[i])
+        r2 = np.einsum("ij,ij->i", d, d) - s**2
+        ok = (s > 0.005) & (r2 < radius**2) & (normals @ sn[i] < 0)
+        if ok.any():
+            out[i] = min(float(s[ok].min()), cap)
+    return out
+
+
+def _preshape(spec, cfg) -> np.ndarray:
+    q_open, q_closed = np.asarray(spec.q_open, float), np.asarray(spec.q_closed, float)
+    if cfg.targets == "region":
+        return q_open
+    return q_open + cfg.preshape * (q_closed - q_open)
 
 
 def _solver(spec: GripperSpec, cfg: ContactMatchingConfig):
@@ -160,7 +234,7 @@ def _build_solver(spec: GripperSpec, cfg: ContactMatchingConfig):
     opt = optax.adamw(lr, weight_decay=0.0)
 
     def solve(R0, t0, tp, tn, pen_pts, pen_nrm):
-        params = {"w": jnp.zeros(3), "t": t0, "q": jnp.asarray(spec.q_open, jnp.float32)}
+        params = {"w": jnp.zeros(3), "t": t0, "q": jnp.asarray(_preshape(spec, cfg), jnp.float32)}
 
         def step(carry, _):
             params, state = carry
@@ -196,8 +270,11 @@ def sample_contact_matching(spec: GripperSpec, points: np.ndarray, normals: np.n
     seeds = _fps_np(points, cfg.seeds, start=int(rng.integers(len(points))))
     if len(seeds) < cfg.seeds:  # keep the solver's static batch size
         seeds = np.resize(seeds, cfg.seeds)
-    tp, tn = _targets(points, normals, seeds, ft.k, cfg, rng)
-    R0, t0 = _initial_poses(spec, points[seeds], normals[seeds], cfg, rng)
+    if cfg.targets == "projected":
+        tp, tn, R0, t0 = _projected(spec, points, normals, seeds, cfg, rng)
+    else:
+        tp, tn = _targets(points, normals, seeds, ft.k, cfg, rng)
+        R0, t0 = _initial_poses(spec, points[seeds], normals[seeds], cfg, rng)
     pen_idx = rng.choice(len(points), size=cfg.penetration_points, replace=len(points) < cfg.penetration_points)
     f = _solver(spec, cfg)
     R, t, q, err, inside = f(jnp.asarray(R0, jnp.float32), jnp.asarray(t0, jnp.float32), jnp.asarray(tp, jnp.float32),
