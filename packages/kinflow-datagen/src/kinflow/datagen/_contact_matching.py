@@ -9,13 +9,12 @@ opposing the surface, within joint limits and without penetrating the object.
 from __future__ import annotations
 
 import itertools
+from typing import Literal
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
-from typing import Literal
-
 from pydantic import BaseModel, ConfigDict, Field
 
 from kinflow.core import GripperSpec, collision_model, kinematics
@@ -38,7 +37,8 @@ class ContactMatchingConfig(BaseModel):
         "hand in its initial pose at ``preshape`` — targets the hand's own geometry can reach, one roll per draw")
     preshape: float = Field(0.75, ge=0, le=1, description="'projected' targets: the fingers' start, as a fraction "
                             "of the way from the open to the closed configuration; the optimiser starts there")
-    init_distance: float = Field(0.05, gt=0, description="fingertips start this far off the surface (m)")
+    init_distance: float = Field(0.05, gt=0, description="'region' targets: the fingertips start this far off "
+                                 "the surface (m); 'projected' targets start them midway through the object")
     steps: int = Field(150, gt=0)
     lr: float = Field(0.03, gt=0, description="AdamW learning rate of the first step (the reference: 0.005, constant)")
     lr_final: float | None = Field(0.001, gt=0, description="cosine decay from ``lr`` to this over the steps "
@@ -78,9 +78,9 @@ def _look_at(direction: np.ndarray, up_hint: np.ndarray) -> np.ndarray:
     return np.eye(3) + K + K @ K / (1 + c)
 
 
-def _initial_poses(spec, seeds_p, seeds_n, cfg, rng, q=None):
-    """Base poses with the approach axis along −normal and the fingertips (at ``q``, default the open
-    configuration) ``init_distance`` off the seed."""
+def _initial_poses(spec, seeds_p, seeds_n, offset, rng, q=None):
+    """Base poses with the approach axis along −normal and the fingertips' centroid (at ``q``, default
+    the open configuration) ``offset`` (m, scalar or per seed) off the seed along its normal."""
     from ._gripper_frame import contact_centroids
 
     a = approach_axis(spec)
@@ -88,8 +88,19 @@ def _initial_poses(spec, seeds_p, seeds_n, cfg, rng, q=None):
     th = rng.uniform(0, 2 * np.pi, size=len(seeds_n))
     rolls = np.asarray(so3_exp(jnp.asarray(-np.asarray(seeds_n) * th[:, None], jnp.float32)), float)  # one batched call
     Rs = np.einsum("nij,njk->nik", rolls, np.stack([_look_at(-n, a) for n in seeds_n]))
-    ts = np.asarray(seeds_p) + cfg.init_distance * np.asarray(seeds_n) - Rs @ centroid
+    ts = np.asarray(seeds_p) + np.reshape(offset, (-1, 1)) * np.asarray(seeds_n) - Rs @ centroid
     return Rs, ts
+
+
+def _region_points(points, seeds, radius):
+    """For each seed in turn, the indices of the points within ``radius`` of it (squared distances
+    of 128 seeds at a time to every point, in one product)."""
+    sq = np.einsum("ij,ij->i", points, points)
+    for i in range(0, len(seeds), 128):
+        block = seeds[i : i + 128]
+        d2 = sq[block][:, None] + sq[None] - 2.0 * points[block] @ points.T
+        for row in d2:
+            yield np.flatnonzero(row < radius**2)
 
 
 def _targets(points, normals, seeds, k, cfg, rng):
@@ -100,14 +111,7 @@ def _targets(points, normals, seeds, k, cfg, rng):
     pushing it away when the fingers close."""
     tp, tn = [], []
     m = cfg.target_draws
-    sq = np.einsum("ij,ij->i", points, points)
-    r2 = cfg.region_radius**2
-    d2 = None
-    for i, s in enumerate(seeds):
-        if i % 128 == 0:  # squared distances of the next 128 seeds to every point, in one product
-            block = seeds[i : i + 128]
-            d2 = sq[block][:, None] + sq[None] - 2.0 * points[block] @ points.T
-        near = np.flatnonzero(d2[i % 128] < r2)
+    for near in _region_points(points, seeds, cfg.region_radius):
         if m == 1:
             pick = rng.choice(near, size=k, replace=len(near) < k)
         else:
@@ -120,8 +124,9 @@ def _targets(points, normals, seeds, k, cfg, rng):
 
 def _projected(spec, points, normals, seeds, cfg, rng):
     """Per seed, ``cfg.target_draws`` random rolls of the initial pose; in each, every fingertip's
-    target is the region point nearest to it at the pre-shape. The roll whose target normals
-    oppose best (smallest norm of their mean; ties to the nearer targets) is kept.
+    target is the region point nearest to it at the pre-shape. The roll with the lowest score is
+    kept: the norm of the targets' mean normal (opposition) plus their mean distance to the
+    fingertips in units of the region radius (reach).
 
     Returns:
         targets (S, K, 3) offset outward, their normals (S, K, 3), initial rotations (S, 3, 3),
@@ -132,22 +137,14 @@ def _projected(spec, points, normals, seeds, cfg, rng):
     q0 = _preshape(spec, cfg)
     tips = contact_centroids(spec, q0)  # (K, 3) base frame
     m = cfg.target_draws
-    S = len(seeds)
     sp, sn = points[seeds], normals[seeds]
     # the fingertips' centroid starts midway through the object below the seed, so the fingers
     # straddle it: depth = half the distance to the first opposite-facing surface along −normal
     half = 0.5 * _through_depth(points, normals, sp, sn, cfg.region_radius)
-    start = sp - (half + cfg.init_distance)[:, None] * sn
-    R, t = _initial_poses(spec, np.repeat(start, m, 0), np.repeat(sn, m, 0), cfg, rng, q=q0)  # (S·m, …)
-    world = (np.einsum("nij,kj->nki", R, tips) + t[:, None]).reshape(S, m, -1, 3)  # (S, m, K, 3)
-    sq = np.einsum("ij,ij->i", points, points)
-    r2 = cfg.region_radius**2
+    R, t = _initial_poses(spec, np.repeat(sp, m, 0), np.repeat(sn, m, 0), -np.repeat(half, m), rng, q=q0)  # (S·m, …)
+    world = (np.einsum("nij,kj->nki", R, tips) + t[:, None]).reshape(len(seeds), m, -1, 3)  # (S, m, K, 3)
     tp, tn, Rk, tk = [], [], [], []
-    for i, s in enumerate(seeds):
-        if i % 128 == 0:
-            block = seeds[i : i + 128]
-            d2 = sq[block][:, None] + sq[None] - 2.0 * points[block] @ points.T
-        near = np.flatnonzero(d2[i % 128] < r2)
+    for i, near in enumerate(_region_points(points, seeds, cfg.region_radius)):
         P = points[near]
         w = world[i].reshape(-1, 3)
         dd = np.einsum("ij,ij->i", w, w)[:, None] + np.einsum("ij,ij->i", P, P)[None] - 2.0 * w @ P.T
@@ -274,7 +271,7 @@ def sample_contact_matching(spec: GripperSpec, points: np.ndarray, normals: np.n
         tp, tn, R0, t0 = _projected(spec, points, normals, seeds, cfg, rng)
     else:
         tp, tn = _targets(points, normals, seeds, ft.k, cfg, rng)
-        R0, t0 = _initial_poses(spec, points[seeds], normals[seeds], cfg, rng)
+        R0, t0 = _initial_poses(spec, points[seeds], normals[seeds], cfg.init_distance, rng)
     pen_idx = rng.choice(len(points), size=cfg.penetration_points, replace=len(points) < cfg.penetration_points)
     f = _solver(spec, cfg)
     R, t, q, err, inside = f(jnp.asarray(R0, jnp.float32), jnp.asarray(t0, jnp.float32), jnp.asarray(tp, jnp.float32),
