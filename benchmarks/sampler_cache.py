@@ -9,6 +9,7 @@ model's first call should find it in the cache, since the weights are inputs of 
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 import tempfile
@@ -28,6 +29,10 @@ from kinflow.core.train import make_sampler  # noqa: E402
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--grasps", type=int, default=16, help="grasps per sampling call")
+    ap.add_argument("--steps", type=int, default=4, help="flow steps")
+    a = ap.parse_args()
     print(machine())
     enable_compilation_cache()
     cfg = FlowNetConfig.tiny()
@@ -36,7 +41,7 @@ def main() -> None:
     first = []
     for seed in (0, 1):
         net = FlowNet(cfg, specs, key=jax.random.PRNGKey(seed))
-        sampler = make_sampler(net, "franka", n=16, steps=4)
+        sampler = make_sampler(net, "franka", n=a.grasps, steps=a.steps)
         t = time.perf_counter()
         jax.block_until_ready(sampler(pts, jax.random.PRNGKey(0)))
         first.append(time.perf_counter() - t)
