@@ -24,6 +24,11 @@ def _same_cloud(a, b) -> bool:
         return sorted(za.files) == sorted(zb.files) and all(np.array_equal(za[k], zb[k]) for k in za.files)
 
 
+@pytest.fixture(autouse=True)
+def _wide(monkeypatch):
+    monkeypatch.setenv("COLUMNS", "200")  # rich output: no wrapped paths
+
+
 @pytest.fixture(scope="module")
 def cli():
     from kinflow.core.cli import app, load_command_plugins
