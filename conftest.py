@@ -8,18 +8,11 @@ import tempfile
 os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", tempfile.mkdtemp(prefix="kinflow-jax-cache-"))
 os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
 
-# pytest-xdist starts its workers with COLUMNS=80, which rich consoles created at import would keep
-# for good: give each worker the terminal width (or its absence) of the command that started it.
+# pytest-xdist starts its workers with COLUMNS=80, which the CLI's rich consoles (created at import)
+# would keep for good; tests that check wide output set their own width.
 if "PYTEST_XDIST_WORKER" in os.environ:
-    _columns = os.environ.get("KINFLOW_TEST_COLUMNS", "")
-    if _columns:
-        os.environ["COLUMNS"] = _columns
-    else:
-        os.environ.pop("COLUMNS", None)
-        os.environ.pop("LINES", None)
-else:
-    os.environ["KINFLOW_TEST_COLUMNS"] = os.environ.get("COLUMNS", "")
-
+    os.environ.pop("COLUMNS", None)
+    os.environ.pop("LINES", None)
 
 import gc  # noqa: E402
 import sys  # noqa: E402

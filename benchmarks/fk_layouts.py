@@ -1,11 +1,14 @@
 """Where batched FK time goes on the CPU: the arithmetic against writing the output.
 
 Run:
-    uv run python benchmarks/fk_layouts.py [--gripper shadow] [--batch 4096]
+    uv run python benchmarks/fk_layouts.py [--gripper shadow] [--batch 4096] [--xla-option KEY=VALUE ...]
 Same process, rounds interleaved, best of 15: kinflow's ``forward`` (every link's 4 × 4, the
-baseline), the non-constant entries returned as separate arrays (no concatenate), and all entries
-reduced to one sum (the arithmetic alone); for each, XLA's fusion and sine counts of the compiled
-program. Then the fusion count of a single stack of the last n entries, for n = 2 … 250.
+baseline), the non-constant entries returned as separate arrays (no concatenate), all entries
+reduced to one sum (the arithmetic alone), and ``forward`` compiled with each ``--xla-option``
+(``jax.jit(..., compiler_options=...)``, e.g.
+``xla_cpu_experimental_xnn_graph_fusion_mode=XNN_GRAPH_FUSION_MODE_GREEDY``); for each, XLA's fusion,
+sine and XNNPACK-call counts of the compiled program and whether its output equals the baseline's.
+Then the fusion count of a single stack of the last n entries, for n = 2 … 250.
 """
 
 from __future__ import annotations
@@ -33,13 +36,15 @@ def _varying(kin, q):
 
 def _counts(f, q):
     txt = f.lower(q).compile().as_text()
-    return len(re.findall(r" fusion\(", txt)), txt.count(" sine(")
+    return len(re.findall(r" fusion\(", txt)), txt.count(" sine("), txt.lower().count("xnn")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--gripper", default="shadow")
     ap.add_argument("--batch", type=int, default=4096)
+    ap.add_argument("--xla-option", action="append", default=[], metavar="KEY=VALUE",
+                    help="also time forward compiled with this XLA option (repeatable)")
     a = ap.parse_args()
     print(machine())
     spec = registry.get(a.gripper)
@@ -50,6 +55,10 @@ def main() -> None:
         "separate outputs": jax.jit(lambda q: _varying(kin, q)),
         "one sum of all entries": jax.jit(lambda q: sum(_varying(kin, q))),
     }
+    for opt in a.xla_option:
+        key, _, value = opt.partition("=")
+        fs[f"forward, {key}"] = jax.jit(kin.forward, compiler_options={key: value})
+    ref = np.asarray(fs["forward (baseline)"](q))
     for f in fs.values():
         jax.block_until_ready(f(q))
     best = dict.fromkeys(fs, np.inf)
@@ -60,11 +69,12 @@ def main() -> None:
                 jax.block_until_ready(f(q))
             best[k] = min(best[k], (time.perf_counter() - t) / 5)
     for k, f in fs.items():
-        nf, ns = _counts(f, q)
+        nf, ns, nx = _counts(f, q)
+        same = f" same output: {np.array_equal(np.asarray(f(q)), ref)}" if k.startswith("forward,") else ""
         print(f"{k:24s} {a.batch / best[k] / 1e6:6.2f} M cfg/s  ({best['forward (baseline)'] / best[k]:.2f}× forward)  "
-              f"fusions {nf:4d}  sines {ns:4d}")
+              f"fusions {nf:4d}  sines {ns:4d}  xnn {nx}{same}")
     for n in (2, 4, 8, 16, 64, 250):
-        nf, ns = _counts(jax.jit(lambda q, n=n: jnp.stack(_varying(kin, q)[-n:], -1)), q)
+        nf, ns, _ = _counts(jax.jit(lambda q, n=n: jnp.stack(_varying(kin, q)[-n:], -1)), q)
         print(f"stack of the last {n:3d} entries: fusions {nf:4d}  sines {ns:4d}")
 
 
