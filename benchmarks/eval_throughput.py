@@ -1,9 +1,10 @@
-"""Grasps judged per second, per protocol and gripper: CPU MuJoCo (process pool) and MJX.
+"""Grasps judged per second, per protocol and gripper: CPU MuJoCo (process pool), MJX and MuJoCo Warp.
 
 Run (CPU):
     uv run python benchmarks/eval_throughput.py --backend cpu [--grippers franka,shadow] [--n 16]
-Run (MJX, on a GPU machine, e.g. one H100 80 GB; also measures CPU-vs-MJX agreement there):
-    python benchmarks/eval_throughput.py --backend both --n 4096 --agreement 512
+Run (MJX and MuJoCo Warp on a GPU machine, e.g. one H100 80 GB; also measures their agreement with
+the CPU judge there):
+    python benchmarks/eval_throughput.py --backend cpu,mjx,warp --n 4096 --agreement 512
 
 Each gripper grasps a capsule placed by a rule read from its spec alone (no per-gripper tables):
 the capsule lies along the base's x axis at the centroid of the contact candidates at q_closed,
@@ -173,7 +174,9 @@ def bare_step_rate(scene, spec, grasps, cfg, gravity: bool, steps: int = 2000) -
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--backend", default="cpu", choices=("cpu", "mjx", "both"))
+    ap.add_argument("--backend", default="cpu",
+                    help="comma-separated backends of cpu, mjx, warp ('both': cpu,mjx); device backends are "
+                         "compared with the CPU judge when cpu is among them and --agreement is set")
     ap.add_argument("--grippers", default=",".join(n for n in registry.names()))
     ap.add_argument("--protocols", default="impulse,lift,collision")
     ap.add_argument("--n", type=int, default=8, help="grasps per measurement (CPU); MJX batch size")
@@ -187,6 +190,10 @@ def main() -> None:
     ap.add_argument("--mjx-solver", default=None,
                     help="comma-separated ITERATIONS/LS_ITERATIONS caps for MJX, each measured (default: the config's)")
     args = ap.parse_args()
+    backends = ["cpu", "mjx"] if args.backend == "both" else args.backend.split(",")
+    unknown = sorted(set(backends) - {"cpu", "mjx", "warp"})
+    if unknown:
+        ap.error(f"--backend: unknown {unknown} (choose from cpu, mjx, warp)")
     cfg = EvalConfig.quick() if args.quick else EvalConfig()
     workers = args.workers or default_workers()
     mjx_opts = sim_options(cfg, gravity=False, mjx=True)
@@ -198,7 +205,7 @@ def main() -> None:
     for name in args.grippers.split(","):
         spec = registry.get(name)
         n_mjx = args.n
-        n_cpu = args.n_cpu or (args.n if args.backend == "cpu" else min(args.n, 64))
+        n_cpu = args.n_cpu or (args.n if backends == ["cpu"] else min(args.n, 64))
         imp_scene, lift_scene, grasps_all, lift_all = setup(spec, max(n_cpu, n_mjx, args.agreement), mesh=args.mesh)
         for proto in args.protocols.split(","):
             scene, gs = (lift_scene, lift_all) if proto == "lift" else (imp_scene, grasps_all)
@@ -207,7 +214,7 @@ def main() -> None:
                  "collision": 0}[proto]
             kw = {} if proto == "collision" else {"early_exit": args.early_exit}
             cpu_res = None
-            if args.backend in ("cpu", "both"):
+            if "cpu" in backends:
                 g = gs.subset(np.arange(n_cpu))
                 FNS[proto](scene, spec, gs.subset([0, 1]), cfg, workers=workers, **kw)  # start the pool
                 t = time.perf_counter()
@@ -220,26 +227,29 @@ def main() -> None:
                     lim = ratio = "–"
                 print(f"| {name} | {proto} | {T} | cpu ×{workers} | {rate:.2f} | {lim} | {ratio} | "
                       f"{cpu_res.success.mean():.2f} | |", flush=True)
-            if args.backend in ("mjx", "both"):
+            ref = None
+            if args.agreement and "cpu" in backends and set(backends) - {"cpu"}:
+                ref = FNS[proto](scene, spec, gs.subset(np.arange(args.agreement)), cfg, workers=workers)
+            for backend in [b for b in backends if b != "cpu"]:
                 g = gs.subset(np.arange(n_mjx))
-                ref = None
-                if args.agreement and args.backend == "both":
-                    ref = FNS[proto](scene, spec, gs.subset(np.arange(args.agreement)), cfg, workers=workers)
-                for it, ls in solvers:
-                    mcfg = cfg.model_copy(update={"mjx_iterations": it, "mjx_ls_iterations": ls})
+                for it, ls in (solvers if backend == "mjx" else [(None, None)]):
+                    mcfg = cfg.model_copy(update={"mjx_iterations": it, "mjx_ls_iterations": ls}) if it else cfg
                     t = time.perf_counter()
-                    FNS[proto](scene, spec, g, mcfg, backend="mjx", chunk_size=n_mjx, **kw)
+                    FNS[proto](scene, spec, g, mcfg, backend=backend, chunk_size=n_mjx, **kw)
                     compile_s = time.perf_counter() - t
                     t = time.perf_counter()
-                    res = FNS[proto](scene, spec, g, mcfg, backend="mjx", chunk_size=n_mjx, **kw)
+                    res = FNS[proto](scene, spec, g, mcfg, backend=backend, chunk_size=n_mjx, **kw)
                     rate = n_mjx / (time.perf_counter() - t)
                     agree = ""
                     if ref is not None:
                         k = args.agreement
                         other = (res.subset(np.arange(k)) if k <= n_mjx else
-                                 FNS[proto](scene, spec, gs.subset(np.arange(k)), mcfg, backend="mjx", chunk_size=n_mjx, **kw))
+                                 FNS[proto](scene, spec, gs.subset(np.arange(k)), mcfg, backend=backend,
+                                            chunk_size=n_mjx, **kw))
                         agree = f"{agreement(ref, other):.3f} (n={k})"
-                    print(f"| {name} | {proto} | {T} | mjx batch {n_mjx}, solver {it}/{ls} (first call {compile_s:.0f} s) "
+                    solver = f"solver {it}/{ls}" if backend == "mjx" else \
+                        f"solver {cfg.iterations}/{cfg.ls_iterations}, noslip {cfg.noslip_iterations}"
+                    print(f"| {name} | {proto} | {T} | {backend} batch {n_mjx}, {solver} (first call {compile_s:.0f} s) "
                           f"| {rate:.1f} | | | {res.success.mean():.2f} | {agree} |", flush=True)
     shutdown_pool()
 

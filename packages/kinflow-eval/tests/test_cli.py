@@ -62,7 +62,7 @@ def test_eval_run_one_protocol_object_file(tmp_path, helpers, capsys):
 @pytest.mark.parametrize("extra, message", [
     (["--set", "impulse_force=-1"], "error: EvalConfig field 'impulse_force': Input should be greater than or equal to 0"),
     (["--set", "lift_steps"], "error: --set 'lift_steps': expected FIELD=VALUE"),
-    (["--backend", "gpu"], "error: --backend 'gpu': expected cpu or mjx"),
+    (["--backend", "gpu"], "error: --backend 'gpu': expected cpu, mjx, warp"),
     (["--protocol", "drop"], "error: --protocol 'drop': expected lift, impulse, collision or all"),
 ])
 def test_eval_run_errors_are_one_line(tmp_path, helpers, capsys, extra, message):

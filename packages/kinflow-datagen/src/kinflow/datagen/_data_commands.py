@@ -36,7 +36,7 @@ def datagen(
     scenes: int = typer.Option(20, "--scenes", help="number of cluttered scenes"),
     objects: str = typer.Option("procedural", "--objects", help="'procedural' or a folder (YCB, GSO or meshes)"),
     seed: int = typer.Option(0, "--seed"),
-    backend: str = typer.Option("cpu", "--backend", help="cpu (MuJoCo process pool) or mjx (GPU)"),
+    backend: str = typer.Option("cpu", "--backend", help="cpu (MuJoCo process pool), mjx (GPU) or warp (MuJoCo Warp, GPU)"),
     workers: Optional[int] = typer.Option(None, "--workers", help="simulation processes (default: all cores)"),
     out: Path = typer.Option(..., "-o", "--out", help="dataset folder"),
     candidates: int = typer.Option(512, help="sampled grasps per object and gripper"),
@@ -58,8 +58,8 @@ def datagen(
     from ._errors import DatagenError
     from ._grasp_data import GraspDataConfig, ray_map, run_units
 
-    if backend not in ("cpu", "mjx"):
-        raise DatagenError(f"--backend must be cpu or mjx, not '{backend}'")
+    if backend not in ("cpu", "mjx", "warp"):
+        raise DatagenError(f"--backend must be cpu, mjx or warp, not '{backend}'")
     names = _grippers(gripper)
     eval_overrides = {}
     if quick:

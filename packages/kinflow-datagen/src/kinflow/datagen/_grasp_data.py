@@ -38,7 +38,7 @@ class GraspDataConfig(BaseModel):
     surface_points: int = Field(30000, gt=0, description="surface samples per object for contact matching")
     antipodal: AntipodalConfig = AntipodalConfig()
     contact: ContactMatchingConfig = ContactMatchingConfig()
-    backend: Literal["cpu", "mjx"] = "cpu"
+    backend: Literal["cpu", "mjx", "warp"] = "cpu"
     workers: int | None = Field(None, description="simulation processes (CPU backend); None = all cores")
     eval: dict = Field(default_factory=dict, description="EvalConfig overrides (the judge's parameters)")
 

@@ -66,7 +66,8 @@ def run(
     grasps: Path = typer.Option(..., "--grasps", help="grasp set (.npz, kinflow GraspSet)"),
     scene: Path = typer.Option(..., "--scene", help="scene JSON (or a single object JSON)"),
     out: Path = typer.Option(..., "-o", "--out", help="report folder"),
-    backend: str = typer.Option("cpu", help="cpu (process pool) or mjx (jit + vmap, for the GPU)"),
+    backend: str = typer.Option("cpu", help="cpu (process pool), mjx (jit + vmap, for the GPU) or warp (MuJoCo Warp: "
+                                              "the CPU judge's model, batched on the GPU; kinflow-eval[warp])"),
     protocol: str = typer.Option("all", help="lift, impulse, collision or all"),
     workers: Optional[int] = typer.Option(None, help="CPU processes (default: all cores; 1 = in-process)"),
     chunk: Optional[int] = typer.Option(None, help="grasps per CPU task / per MJX batch"),
@@ -80,12 +81,12 @@ def run(
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from ._protocols import PROTOCOLS, evaluate
+    from ._protocols import BACKENDS, PROTOCOLS, evaluate
     from ._report import report_dict, write_report
 
     console = Console()
-    if backend not in ("cpu", "mjx"):
-        raise EvalCLIError(f"--backend {backend!r}: expected cpu or mjx")
+    if backend not in BACKENDS:
+        raise EvalCLIError(f"--backend {backend!r}: expected {', '.join(BACKENDS)}")
     if protocol not in (*PROTOCOLS, "all"):
         raise EvalCLIError(f"--protocol {protocol!r}: expected lift, impulse, collision or all")
     cfg = resolve_config(config, set_, quick)

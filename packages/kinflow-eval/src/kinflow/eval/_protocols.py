@@ -22,7 +22,8 @@ from ._schedule import (
 )
 from ._world import as_scene, build_job, grasp_batch, sim_options, target_ids
 
-Backend = Literal["cpu", "mjx"]
+Backend = Literal["cpu", "mjx", "warp"]
+BACKENDS = ("cpu", "mjx", "warp")
 Target = SceneSpec | ObjectSpec | PlacedObject
 PROTOCOLS = ("collision", "impulse", "lift")
 MJX_CYLINDER_SEGMENTS = 32
@@ -38,21 +39,32 @@ def _setup(scene, spec, grasps, config):
     return scene, spec, target_ids(scene, grasps), config or EvalConfig()
 
 
-def _mjx_world(job, model, chunk):
-    from ._mjx import MjxWorld
+def _device_world(backend, job, model, chunk):
+    """The backend's world for ``job`` (kept: its device model and compiled programs are reused)."""
+    if backend == "mjx":
+        from ._mjx import MjxWorld as World
+    else:
+        from ._warp import WarpWorld as World
 
-    key = hashlib.sha1(job.xml.encode()).hexdigest() + f"/{chunk}"
+    key = f"{backend}/" + hashlib.sha1(job.xml.encode()).hexdigest() + f"/{chunk}"
     if key not in _MJX_WORLDS:
         if len(_MJX_WORLDS) >= 8:
             _MJX_WORLDS.pop(next(iter(_MJX_WORLDS)))
-        _MJX_WORLDS[key] = MjxWorld(job, model, chunk=chunk)
+        _MJX_WORLDS[key] = World(job, model, chunk=chunk)
     return _MJX_WORLDS[key]
 
 
-def _default_mjx_chunk() -> int:
-    import jax
+def _default_chunk(backend: str) -> int:
+    """Worlds stepped together: thousands on a GPU, a few dozen on the CPU."""
+    if backend == "warp":
+        from ._warp import _warp
 
-    return 4096 if jax.default_backend() == "gpu" else 32
+        gpu = _warp()[0].get_device().is_cuda
+    else:
+        import jax
+
+        gpu = jax.default_backend() == "gpu"
+    return 4096 if gpu else 32
 
 
 def _run(kind, items, backend, cfg, *, schedule=None, workers=None, chunk_size=None, progress=None, early_exit=True):
@@ -68,15 +80,16 @@ def _run(kind, items, backend, cfg, *, schedule=None, workers=None, chunk_size=N
                   "stop_at_failure": early_exit}
             tasks = [("dynamic_chunk", j, b, kw) for j, _, b in items]
         return run_tasks(tasks, workers=workers, chunk_size=chunk_size, progress=progress)
-    if backend != "mjx":
-        raise ValueError(f"unknown backend {backend!r} (expected 'cpu' or 'mjx')")
-    chunk = chunk_size or _default_mjx_chunk()
-    early_exit = early_exit and cfg.mjx_early_exit
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r} (expected one of {', '.join(BACKENDS)})")
+    chunk = chunk_size or _default_chunk(backend)
+    if backend == "mjx":
+        early_exit = early_exit and cfg.mjx_early_exit
     total, done, out = sum(len(b) for *_, b in items), 0, []
     if progress:
         progress(0, total)
     for job, model, batch in items:
-        w = _mjx_world(job, model, chunk)
+        w = _device_world(backend, job, model, chunk)
         if kind == "collision":
             out.append(w.collision(batch, cfg.collision_shift))
         else:

@@ -1,0 +1,110 @@
+"""The MuJoCo Warp backend simulates the CPU judge's own model (noslip included), so its verdicts
+equal the CPU's; here on Warp's CPU device with primitive objects (the first run compiles Warp's
+kernels, ≈ 30 s, cached on disk after that)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from kinflow.eval import EvalConfig, agreement, collision_check, impulse_test, lift_test
+
+pytest.importorskip("mujoco_warp", reason="the warp backend needs kinflow-eval[warp] (MuJoCo Warp)")
+
+LIFT = EvalConfig(close_steps=100, lift_steps=100, lift_check_every=50, lift_height=0.02)
+
+
+def _mixed(helpers, n, seed):
+    """Held (near the centre), missed (10+ cm off) and colliding (too low) Franka grasps."""
+    rng = np.random.default_rng(seed)
+    pos, yaw = [], []
+    for i in range(n):
+        kind = i % 3
+        x = rng.uniform(-0.025, 0.025) if kind == 0 else (rng.uniform(0.12, 0.2) if kind == 1 else rng.uniform(-0.03, 0.03))
+        z = rng.uniform(0.175, 0.185) if kind < 2 else rng.uniform(0.11, 0.14)
+        pos.append((x, rng.uniform(-0.004, 0.004), z))
+        yaw.append(rng.uniform(-0.2, 0.2))
+    return helpers.franka_grasps(pos, np.array(yaw))
+
+
+def test_warp_gives_the_cpu_verdicts_in_every_protocol(helpers):
+    scene = helpers.box_scene()
+    grasps = _mixed(helpers, 9, seed=5)
+    cpu = collision_check(scene, "franka", grasps, workers=1)
+    warp = collision_check(scene, "franka", grasps, backend="warp")
+    assert warp.backend == "warp" and len(set(cpu.reasons)) == 2
+    assert warp.reasons == cpu.reasons
+    np.testing.assert_allclose(warp.info["penetration"], cpu.info["penetration"], atol=1e-4)
+    np.testing.assert_array_equal(warp.info["collision_kind"], cpu.info["collision_kind"])
+
+    quick = EvalConfig.quick()
+    cpu = impulse_test(scene, "franka", grasps, quick, workers=1)
+    warp = impulse_test(scene, "franka", grasps, quick, backend="warp")
+    assert len(set(cpu.reasons)) == 3
+    assert warp.reasons == cpu.reasons, list(zip(cpu.reasons, warp.reasons))
+    # the CPU layout: checks after a grasp's deciding one are not simulated (-1 / NaN) on both
+    np.testing.assert_array_equal(warp.info["contact"], cpu.info["contact"])
+    np.testing.assert_array_equal(np.isnan(warp.info["object_z"]), np.isnan(cpu.info["object_z"]))
+    z = ~np.isnan(cpu.info["object_z"])
+    np.testing.assert_allclose(warp.info["object_z"][z], cpu.info["object_z"][z], atol=2e-3)
+    assert warp.config["noslip_iterations_used"] == cpu.config["noslip_iterations_used"] == 3
+
+    cpu = lift_test(scene, "franka", grasps, LIFT, workers=1)
+    warp = lift_test(scene, "franka", grasps, LIFT, backend="warp", chunk_size=4)  # 3 chunks, the last padded
+    assert len(set(cpu.reasons)) == 3
+    assert agreement(cpu, warp) >= 0.95, list(zip(cpu.reasons, warp.reasons))
+    np.testing.assert_array_equal(warp.info["decided_at"], cpu.info["decided_at"])
+
+
+def test_warp_early_exit_stops_a_batch_once_every_grasp_is_decided(helpers):
+    """Missed and colliding grasps only: with early exit the batch stops after the close check;
+    the verdicts equal those of the whole schedule."""
+    from kinflow.eval import _protocols
+
+    scene = helpers.box_scene()
+    grasps = _mixed(helpers, 6, seed=6)
+    failing = grasps.subset([i for i in range(6) if i % 3])
+    quick = EvalConfig.quick()
+    _protocols._MJX_WORLDS.clear()
+    full = impulse_test(scene, "franka", failing, quick, backend="warp", early_exit=False)
+    (world,) = _protocols._MJX_WORLDS.values()
+    steps_full = world.steps_simulated
+    early = impulse_test(scene, "franka", failing, quick, backend="warp")
+    steps_early = world.steps_simulated - steps_full
+    assert early.reasons == full.reasons
+    assert set(full.reasons) == {"no_contact_after_close", "collision_at_pregrasp"}
+    assert 0 < steps_early < steps_full / 2, (steps_early, steps_full)  # the close phase only
+
+
+def test_warp_reruns_a_batch_that_overflows_its_contacts(helpers):
+    """One contact slot per world cannot hold a Franka grasp's contacts: the batch runs again with
+    more room and gives what a world with room to spare gives."""
+    from kinflow.core import registry
+    from kinflow.eval._protocols import _setup
+    from kinflow.eval._warp import WarpWorld
+    from kinflow.eval._world import build_job, grasp_batch, sim_options
+
+    scene = helpers.box_scene()
+    grasps = _mixed(helpers, 3, seed=7)
+    scene, spec, targets, cfg = _setup(scene, registry.get("franka"), grasps, None)
+    job, model = build_job(scene, spec, options=sim_options(cfg, gravity=False))
+    batch = grasp_batch(job, model, spec, grasps, targets, spec.q_open)
+    tight = WarpWorld(job, model, chunk=4, contacts_per_world=1)
+    roomy = WarpWorld(job, model, chunk=4, contacts_per_world=64)
+    a, b = tight.collision(batch, 0.002), roomy.collision(batch, 0.002)
+    assert tight.contacts_per_world > 1
+    np.testing.assert_allclose(a["penetration"], b["penetration"], atol=1e-6)
+    np.testing.assert_array_equal(a["collision_kind"], b["collision_kind"])
+    assert (a["penetration"] > 0).any()
+
+
+@pytest.mark.slow
+def test_warp_dexterous_power_grasp_holds(helpers):
+    """The hand-built Shadow power grasp on a capsule holds under Warp as on the CPU; the same
+    grasp 10 cm back along the palm normal touches nothing."""
+    scene = helpers.capsule_scene()
+    grasps = helpers.shadow_grasps([(0, 0, 0), (-0.10, 0, 0)])
+    quick = EvalConfig.quick()
+    cpu = impulse_test(scene, "shadow", grasps, quick, workers=1)
+    warp = impulse_test(scene, "shadow", grasps, quick, backend="warp")
+    assert cpu.reasons == ["held", "no_contact_after_close"]
+    assert warp.reasons == cpu.reasons
