@@ -49,20 +49,30 @@ def _warp():
     return wp, mjw
 
 
-def _penetration(geom, dist, owner, target) -> tuple[float, int]:
-    """The CPU worker's rule for one world's contacts (``geom`` (k, 2), ``dist`` (k,))."""
-    if len(dist) == 0:
-        return 0.0, -1
+def _per_world(d, owner, targets):
+    """Every world's contacts read as the CPU worker reads one world's: deepest gripper penetration
+    and what it touches (0 target, 1 other object, 2 table, -1 nothing), and the number of
+    gripper–target contacts. ``targets`` (nworld,) geom-owner id of each world's target object."""
+    B = d.nworld
+    n = min(int(d.nacon.numpy()[0]), d.naconmax)
+    c = d.contact
+    geom, dist, world = c.geom.numpy()[:n], c.dist.numpy()[:n], c.worldid.numpy()[:n]
     o1, o2 = owner[geom[:, 0]], owner[geom[:, 1]]
-    grip = (o1 == GRIPPER) | (o2 == GRIPPER)
-    if not grip.any():
-        return 0.0, -1
-    other = np.where(o1 == GRIPPER, o2, o1)[grip]
-    depth = -dist[grip]
-    k = int(np.argmax(depth))
-    if depth[k] <= 0:
-        return 0.0, -1
-    return float(depth[k]), 2 if other[k] == TABLE else (0 if other[k] == target else 1)
+    tgt = targets[world]
+    hits = ((o1 == GRIPPER) & (o2 == tgt)) | ((o2 == GRIPPER) & (o1 == tgt))
+    n_contacts = np.bincount(world[hits], minlength=B)[:B]
+    grip = ((o1 == GRIPPER) | (o2 == GRIPPER)) & (dist < 0)
+    depth = np.zeros(B, np.float32)
+    kind = np.full(B, -1, np.int8)
+    if grip.any():
+        w, dep = world[grip], -dist[grip]
+        other = np.where(o1 == GRIPPER, o2, o1)[grip]
+        order = np.lexsort((-dep, w))  # per world, deepest first (ties: contact order, as argmax)
+        w, first = np.unique(w[order], return_index=True)
+        k = order[first]
+        depth[w] = dep[k]
+        kind[w] = np.where(other[k] == TABLE, 2, np.where(other[k] == tgt[grip][k], 0, 1))
+    return depth, kind, n_contacts
 
 
 class WarpWorld:
@@ -141,16 +151,6 @@ class WarpWorld:
         d.ctrl.assign(ctrl.astype(np.float32))
         mjw.forward(self.m, d)
 
-    @staticmethod
-    def _contacts(d):
-        """Each world's contacts: (geom (k, 2), dist (k,)) per world index."""
-        n = min(int(d.nacon.numpy()[0]), d.naconmax)
-        c = d.contact
-        geom, dist, world = c.geom.numpy()[:n], c.dist.numpy()[:n], c.worldid.numpy()[:n]
-        order = np.argsort(world, kind="stable")
-        bounds = np.searchsorted(world[order], np.arange(d.nworld + 1))
-        return geom[order], dist[order], bounds
-
     def _step(self, slot, n: int):
         wp, mjw = _warp()
         d = slot["d"]
@@ -183,10 +183,7 @@ class WarpWorld:
             self._place(slot, b, off)
             if self._full(slot):
                 return None
-            geom, dist, bounds = self._contacts(slot["d"])
-            for i in range(n):
-                lo, hi = bounds[i], bounds[i + 1]
-                pen[i, s], kind[i, s] = _penetration(geom[lo:hi], dist[lo:hi], self.job.geom_owner, int(b.target[i]))
+            pen[:, s], kind[:, s], _ = _per_world(slot["d"], self.job.geom_owner, b.target)
         return {"penetration": pen, "collision_kind": kind}
 
     def dynamic(self, batch, schedule, max_speed: float, *, early_exit: bool = True,
@@ -205,6 +202,7 @@ class WarpWorld:
         B, n, nd = d.nworld, len(b.target), len(j.dof_joint)  # n == B: chunks arrive padded
         owner = j.geom_owner
         bodies = np.asarray(j.object_bodies)[b.target]
+        world_ids = np.arange(B)
         out = {
             "penetration0": np.zeros(n, np.float32), "collision_kind": np.full(n, -1, np.int8),
             "contact": np.full((n, C), -1, np.int8), "n_contacts": np.zeros((n, C), np.int16),
@@ -214,12 +212,8 @@ class WarpWorld:
         self._place(slot, b)
         if self._full(slot):
             return None
-        geom, dist, bounds = self._contacts(d)
-        xpos = d.xpos.numpy()
-        for i in range(n):
-            lo, hi = bounds[i], bounds[i + 1]
-            out["penetration0"][i], out["collision_kind"][i] = _penetration(geom[lo:hi], dist[lo:hi], owner, int(b.target[i]))
-            out["object_z0"][i] = xpos[i, bodies[i], 2]
+        out["penetration0"], out["collision_kind"], _ = _per_world(d, owner, b.target)
+        out["object_z0"] = d.xpos.numpy()[world_ids, bodies, 2]
         live = np.zeros(B, bool)
         live[:n] = True
         if reject_tol is not None:
@@ -230,21 +224,26 @@ class WarpWorld:
             c1[:, j.actuator_ids] = b.ctrl_closed
         mocap0 = d.mocap_pos.numpy().copy()  # on the CPU device numpy() is a view of the live array
         xfrc = np.zeros((B, m.nbody, 6), np.float32)
-        world_ids = np.arange(B)
+        last = {}  # what the device holds: a row's inputs are written only when they change
         for nsteps, alpha, lift, force, restore, save, check in segments:
             if early_exit and not live.any():
                 break
             if restore:
                 for k, v in slot["saved"].items():
                     wp.copy(getattr(d, k), v)
-            d.ctrl.assign((c0 + alpha * (c1 - c0)).astype(np.float32))
-            mp = mocap0.copy()
-            mp[:, j.mocap_id, 2] += lift
-            d.mocap_pos.assign(mp)
-            xfrc[:] = 0.0
-            if any(force):
-                xfrc[world_ids, bodies, :3] = (b.R @ np.asarray(force)) * live[:, None]
-            d.xfrc_applied.assign(xfrc)
+            if last.get("alpha") != alpha:
+                d.ctrl.assign((c0 + alpha * (c1 - c0)).astype(np.float32))
+            if last.get("lift") != lift:
+                mp = mocap0.copy()
+                mp[:, j.mocap_id, 2] += lift
+                d.mocap_pos.assign(mp)
+            pushed = (force, live.tobytes()) if any(force) else None
+            if last.get("push", 0) != pushed:
+                xfrc[:] = 0.0
+                if pushed:
+                    xfrc[world_ids, bodies, :3] = (b.R @ np.asarray(force)) * live[:, None]
+                d.xfrc_applied.assign(xfrc)
+            last = {"alpha": alpha, "lift": lift, "push": pushed}
             self._step(slot, nsteps)
             self.steps_simulated += B * nsteps
             if save:
@@ -254,24 +253,20 @@ class WarpWorld:
                 continue
             if self._full(slot):
                 return None
-            geom, dist, bounds = self._contacts(d)
-            qpos, qvel, xpos = d.qpos.numpy(), d.qvel.numpy(), d.xpos.numpy()
-            for i in np.flatnonzero(live[:n]):
-                lo, hi = bounds[i], bounds[i + 1]
-                g = geom[lo:hi]
-                o1, o2 = owner[g[:, 0]], owner[g[:, 1]]
-                tgt = int(b.target[i])
-                nc = int((((o1 == GRIPPER) & (o2 == tgt)) | ((o2 == GRIPPER) & (o1 == tgt))).sum())
-                bad = bool(not np.all(np.isfinite(qpos[i])) or not np.all(np.isfinite(qvel[i]))
-                           or np.abs(qvel[i]).max(initial=0.0) > max_speed)
-                if check == 0:
-                    out["q_after_close"][i] = qpos[i, j.qpos_adr][j.dof_joint]
-                out["unstable"][i, check] = bad
-                out["n_contacts"][i, check] = nc
-                out["contact"][i, check] = int(nc > 0)
-                out["object_z"][i, check] = xpos[i, bodies[i], 2]
-                if early_exit and (bad or nc == 0):
-                    live[i] = False
+            _, _, nc = _per_world(d, owner, b.target)
+            qpos, qvel = d.qpos.numpy(), d.qvel.numpy()
+            bad = (~np.isfinite(qpos).all(1) | ~np.isfinite(qvel).all(1)
+                   | (np.nan_to_num(np.abs(qvel), nan=np.inf).max(1, initial=0.0) > max_speed))
+            z = d.xpos.numpy()[world_ids, bodies, 2]
+            on = live.copy()
+            if check == 0:
+                out["q_after_close"][on] = qpos[on][:, j.qpos_adr][:, j.dof_joint]
+            out["unstable"][on, check] = bad[on]
+            out["n_contacts"][on, check] = nc[on]
+            out["contact"][on, check] = (nc[on] > 0).astype(np.int8)
+            out["object_z"][on, check] = z[on]
+            if early_exit:
+                live &= ~(bad | (nc == 0))
         return out
 
     def _chunks(self, batch, fn):
