@@ -49,6 +49,20 @@ def franka_grasps(positions, yaws=None, object_id="box") -> GraspSet:
     return GraspSet("franka", P, np.full((len(P), 1), 0.04), [object_id] * len(P))
 
 
+def mixed_franka_grasps(n=20, seed=0) -> GraspSet:
+    """Near-centred grasps on the box (hold), far ones (touch nothing) and low ones (collide), in
+    turn, with random yaw."""
+    rng = np.random.default_rng(seed)
+    pos, yaw = [], []
+    for i in range(n):
+        kind = i % 3
+        x = rng.uniform(-0.025, 0.025) if kind == 0 else (rng.uniform(0.12, 0.2) if kind == 1 else rng.uniform(-0.03, 0.03))
+        z = rng.uniform(0.175, 0.185) if kind < 2 else rng.uniform(0.11, 0.14)
+        pos.append((x, rng.uniform(-0.004, 0.004), z))
+        yaw.append(rng.uniform(-0.2, 0.2))
+    return franka_grasps(pos, np.array(yaw))
+
+
 def shadow_grasps(offsets_world) -> GraspSet:
     spec = registry.get("shadow")
     centre = np.array([0, 0, CAPSULE_R + CAPSULE_HALF])
@@ -63,4 +77,5 @@ def helpers():
     import types
 
     return types.SimpleNamespace(box_scene=box_scene, capsule_scene=capsule_scene, franka_grasps=franka_grasps,
+                                 mixed_franka_grasps=mixed_franka_grasps,
                                  shadow_grasps=shadow_grasps, pose=pose, TOP_DOWN=TOP_DOWN)

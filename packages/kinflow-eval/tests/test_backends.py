@@ -11,22 +11,9 @@ from kinflow.eval import EvalConfig, agreement, collision_check, lift_test
 LIFT = EvalConfig(close_steps=100, lift_steps=100, lift_check_every=50, lift_height=0.02)
 
 
-def _mixed_grasps(helpers, n=20, seed=0):
-    """Near-centred grasps (hold), far ones (touch nothing) and low ones (collide), plus random yaw."""
-    rng = np.random.default_rng(seed)
-    pos, yaw = [], []
-    for i in range(n):
-        kind = i % 3
-        x = rng.uniform(-0.025, 0.025) if kind == 0 else (rng.uniform(0.12, 0.2) if kind == 1 else rng.uniform(-0.03, 0.03))
-        z = rng.uniform(0.175, 0.185) if kind < 2 else rng.uniform(0.11, 0.14)
-        pos.append((x, rng.uniform(-0.004, 0.004), z))
-        yaw.append(rng.uniform(-0.2, 0.2))
-    return helpers.franka_grasps(pos, np.array(yaw))
-
-
 def test_process_pool_equals_in_process(helpers):
     scene = helpers.box_scene()
-    grasps = _mixed_grasps(helpers, n=6)
+    grasps = helpers.mixed_franka_grasps(n=6)
     a = lift_test(scene, "franka", grasps, LIFT, workers=1)
     b = lift_test(scene, "franka", grasps, LIFT, workers=2, chunk_size=2)
     assert a.reasons == b.reasons
@@ -38,7 +25,7 @@ def test_process_pool_equals_in_process(helpers):
 @pytest.mark.slow
 def test_mjx_agrees_with_cpu_collision(helpers):
     scene = helpers.box_scene()
-    grasps = _mixed_grasps(helpers, n=24, seed=1)
+    grasps = helpers.mixed_franka_grasps(n=24, seed=1)
     cpu = collision_check(scene, "franka", grasps, workers=1)
     mjx = collision_check(scene, "franka", grasps, backend="mjx")
     assert mjx.backend == "mjx" and len(set(cpu.reasons)) >= 2
@@ -50,7 +37,7 @@ def test_mjx_agrees_with_cpu_collision(helpers):
 @pytest.mark.slow
 def test_mjx_agrees_with_cpu_lift(helpers):
     scene = helpers.box_scene()
-    grasps = _mixed_grasps(helpers, n=21, seed=2)
+    grasps = helpers.mixed_franka_grasps(n=21, seed=2)
     cpu = lift_test(scene, "franka", grasps, LIFT, workers=1)
     mjx = lift_test(scene, "franka", grasps, LIFT, backend="mjx", chunk_size=21)
     assert len(set(cpu.reasons)) == 3
@@ -65,7 +52,7 @@ def test_mjx_worlds_of_one_structure_share_a_program(helpers):
     shared program equal those of a program compiled for it alone (nothing of the first box leaks)."""
     from kinflow.eval import _mjx, _protocols
 
-    grasps = _mixed_grasps(helpers, n=12, seed=3)
+    grasps = helpers.mixed_franka_grasps(n=12, seed=3)
     small, large = helpers.box_scene(), helpers.box_scene(half=(0.05, 0.04, 0.07), mass=0.3)
     # another object id too: names differ between the worlds (they must not split the cache)
     box2 = large.objects[0].object.model_copy(update={"id": "another_box"})
@@ -109,7 +96,7 @@ def test_mjx_early_exit_matches_the_full_schedule(helpers):
 
     cfg = EvalConfig.quick()
     scene = helpers.box_scene()
-    grasps = _mixed_grasps(helpers, n=10, seed=4)
+    grasps = helpers.mixed_franka_grasps(n=10, seed=4)
     _protocols._MJX_WORLDS.clear()
     full = impulse_test(scene, "franka", grasps, cfg, backend="mjx", chunk_size=4, early_exit=False)
     (world,) = _protocols._MJX_WORLDS.values()

@@ -13,22 +13,9 @@ pytest.importorskip("mujoco_warp", reason="the warp backend needs kinflow-eval[w
 LIFT = EvalConfig(close_steps=100, lift_steps=100, lift_check_every=50, lift_height=0.02)
 
 
-def _mixed(helpers, n, seed):
-    """Held (near the centre), missed (10+ cm off) and colliding (too low) Franka grasps."""
-    rng = np.random.default_rng(seed)
-    pos, yaw = [], []
-    for i in range(n):
-        kind = i % 3
-        x = rng.uniform(-0.025, 0.025) if kind == 0 else (rng.uniform(0.12, 0.2) if kind == 1 else rng.uniform(-0.03, 0.03))
-        z = rng.uniform(0.175, 0.185) if kind < 2 else rng.uniform(0.11, 0.14)
-        pos.append((x, rng.uniform(-0.004, 0.004), z))
-        yaw.append(rng.uniform(-0.2, 0.2))
-    return helpers.franka_grasps(pos, np.array(yaw))
-
-
 def test_warp_gives_the_cpu_verdicts_in_every_protocol(helpers):
     scene = helpers.box_scene()
-    grasps = _mixed(helpers, 9, seed=5)
+    grasps = helpers.mixed_franka_grasps(n=9, seed=5)
     cpu = collision_check(scene, "franka", grasps, workers=1)
     warp = collision_check(scene, "franka", grasps, backend="warp")
     assert warp.backend == "warp" and len(set(cpu.reasons)) == 2
@@ -61,7 +48,7 @@ def test_warp_early_exit_stops_a_batch_once_every_grasp_is_decided(helpers):
     from kinflow.eval import _protocols
 
     scene = helpers.box_scene()
-    grasps = _mixed(helpers, 6, seed=6)
+    grasps = helpers.mixed_franka_grasps(n=6, seed=6)
     failing = grasps.subset([i for i in range(6) if i % 3])
     quick = EvalConfig.quick()
     _protocols._MJX_WORLDS.clear()
@@ -84,7 +71,7 @@ def test_warp_reruns_a_batch_that_overflows_its_contacts(helpers):
     from kinflow.eval._world import build_job, grasp_batch, sim_options
 
     scene = helpers.box_scene()
-    grasps = _mixed(helpers, 3, seed=7)
+    grasps = helpers.mixed_franka_grasps(n=3, seed=7)
     scene, spec, targets, cfg = _setup(scene, registry.get("franka"), grasps, None)
     job, model = build_job(scene, spec, options=sim_options(cfg, gravity=False))
     batch = grasp_batch(job, model, spec, grasps, targets, spec.q_open)

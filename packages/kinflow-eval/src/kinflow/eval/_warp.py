@@ -21,7 +21,6 @@ import numpy as np
 from ._job import GRIPPER, TABLE
 from ._world import batch_bucket
 
-
 _READY: list = []
 
 
@@ -129,7 +128,7 @@ class WarpWorld:
     # ------------------------------------------------------------------ host <-> device
     def _place(self, slot, batch, offset=None):
         """Every world at its grasp's pose (the CPU worker's ``_place``) and ``forward``."""
-        wp, mjw = _warp()
+        _, mjw = _warp()
         j, m, d = self.job, self.model, slot["d"]
         B = d.nworld
         mjw.reset_data(self.m, d)
