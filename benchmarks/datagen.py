@@ -1,16 +1,16 @@
 """Validated grasps per second, per gripper and stage: sampling (antipodal or contact matching) and the
-zero-gravity impulse test, on procedural objects, CPU or MJX.
+zero-gravity impulse test, on procedural objects, judged by CPU MuJoCo, MJX or MuJoCo Warp.
 
 Run (GPU machine, e.g. one H100 80 GB):
-    python benchmarks/datagen.py --backend mjx --grippers dexee,allegro,shadow,franka --objects 4 --candidates 2048
+    python benchmarks/datagen.py --backend mjx,warp --grippers dexee,allegro,shadow,franka --objects 4 --candidates 2048
 Run (CPU smoke run):
     uv run python benchmarks/datagen.py --backend cpu --grippers dexee --objects 1 --candidates 32 --quick
 
 Per gripper, the first object pays the compilations (the sampler once per gripper; the MJX
-impulse program once per object world and batch size); the same object is then sampled again with
+impulse program once per object world and batch size, Warp's kernels once); the same object is then sampled again with
 another seed and judged again, and that second pass is the steady-state figure. "Validated/s" is
 impulse-stable grasps ÷ (sampling + impulse time) of the steady pass. The baseline printed beside
-it is the same stages on the CPU backend when ``--backend both``.
+it is the same stages on the CPU backend when ``cpu`` is among the backends.
 """
 
 from __future__ import annotations
@@ -93,7 +93,8 @@ def summary(rows: list[dict]) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--backend", default="cpu", choices=("cpu", "mjx", "both"))
+    ap.add_argument("--backend", default="cpu",
+                    help="comma-separated judges of cpu, mjx, warp ('both': cpu,mjx); ratios against cpu when it runs")
     ap.add_argument("--grippers", default="dexee,allegro,shadow")
     ap.add_argument("--objects", type=int, default=4, help="procedural primitive objects (box, cylinder, sphere, capsule)")
     ap.add_argument("--candidates", type=int, default=512, help="candidates per object (contact-matching seeds)")
@@ -112,7 +113,9 @@ def main() -> None:
     if a.mjx_solver:
         ((it, ls),) = solver_caps(a.mjx_solver)
         ecfg = ecfg.model_copy(update={"mjx_iterations": it, "mjx_ls_iterations": ls})
-    backends = ("cpu", "mjx") if a.backend == "both" else (a.backend,)
+    backends = ("cpu", "mjx") if a.backend == "both" else tuple(a.backend.split(","))
+    if set(backends) - {"cpu", "mjx", "warp"}:
+        ap.error(f"--backend: unknown {sorted(set(backends) - {'cpu', 'mjx', 'warp'})} (choose from cpu, mjx, warp)")
     result = {"machine": machine(), "args": vars(a)}
     for b in backends:
         rows = []
@@ -124,9 +127,9 @@ def main() -> None:
             print(f"  {g:8s} candidates {s['candidates']:6d} stable {s['stable']:5d}  sampling {s['sample_per_s']:9.1f}/s  "
                   f"impulse {s['impulse_per_s']:8.1f}/s  validated {s['validated_per_s']:7.1f}/s "
                   f"(with compilation {s['validated_per_s_with_compile']:6.1f}/s)")
-    if a.backend == "both":
-        print("\nMJX ÷ CPU, steady state:")
-        for g, m in result["mjx"]["summary"].items():
+    for other in [b for b in backends if b != "cpu" and "cpu" in backends]:
+        print(f"\n{other} ÷ cpu, steady state:")
+        for g, m in result[other]["summary"].items():
             c = result["cpu"]["summary"][g]
             ratio = lambda k: f"{m[k] / c[k]:.2f}×" if c[k] else "–"  # noqa: E731
             print(f"  {g:8s} sampling {ratio('sample_per_s')}  impulse {ratio('impulse_per_s')}  "
