@@ -189,6 +189,9 @@ def main() -> None:
                     help="stop simulating a grasp once its verdict is known (both backends; default: every step)")
     ap.add_argument("--mjx-solver", default=None,
                     help="comma-separated ITERATIONS/LS_ITERATIONS caps for MJX, each measured (default: the config's)")
+    ap.add_argument("--warp-solver", default=None,
+                    help="comma-separated ITERATIONS/LS_ITERATIONS caps for MuJoCo Warp, each measured "
+                         "(default: the CPU judge's)")
     args = ap.parse_args()
     backends = ["cpu", "mjx"] if args.backend == "both" else args.backend.split(",")
     unknown = sorted(set(backends) - {"cpu", "mjx", "warp"})
@@ -232,8 +235,10 @@ def main() -> None:
                 ref = FNS[proto](scene, spec, gs.subset(np.arange(args.agreement)), cfg, workers=workers)
             for backend in [b for b in backends if b != "cpu"]:
                 g = gs.subset(np.arange(n_mjx))
-                for it, ls in (solvers if backend == "mjx" else [(None, None)]):
-                    mcfg = cfg.model_copy(update={"mjx_iterations": it, "mjx_ls_iterations": ls}) if it else cfg
+                caps = solvers if backend == "mjx" else (solver_caps(args.warp_solver) if args.warp_solver else
+                                                         [(cfg.iterations, cfg.ls_iterations)])
+                for it, ls in caps:
+                    mcfg = cfg.model_copy(update={f"{backend}_iterations": it, f"{backend}_ls_iterations": ls})
                     t = time.perf_counter()
                     FNS[proto](scene, spec, g, mcfg, backend=backend, chunk_size=n_mjx, **kw)
                     compile_s = time.perf_counter() - t
@@ -247,8 +252,7 @@ def main() -> None:
                                  FNS[proto](scene, spec, gs.subset(np.arange(k)), mcfg, backend=backend,
                                             chunk_size=n_mjx, **kw))
                         agree = f"{agreement(ref, other):.3f} (n={k})"
-                    solver = f"solver {it}/{ls}" if backend == "mjx" else \
-                        f"solver {cfg.iterations}/{cfg.ls_iterations}, noslip {cfg.noslip_iterations}"
+                    solver = f"solver {it}/{ls}" + ("" if backend == "mjx" else f", noslip {cfg.noslip_iterations}")
                     print(f"| {name} | {proto} | {T} | {backend} batch {n_mjx}, {solver} (first call {compile_s:.0f} s) "
                           f"| {rate:.1f} | | | {res.success.mean():.2f} | {agree} |", flush=True)
     shutdown_pool()

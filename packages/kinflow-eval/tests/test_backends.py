@@ -74,7 +74,8 @@ def test_mjx_worlds_of_one_structure_share_a_program(helpers):
 
 
 def test_solver_caps_reach_each_backends_model(helpers):
-    """MJX worlds carry the MJX solver caps, CPU worlds MuJoCo's (the reference's) iterations."""
+    """MJX worlds carry the MJX solver caps, CPU worlds MuJoCo's (the reference's) iterations, Warp
+    worlds the CPU's unless capped."""
     from kinflow.core import registry
     from kinflow.eval._world import build_job, sim_options
 
@@ -86,6 +87,11 @@ def test_solver_caps_reach_each_backends_model(helpers):
     assert (models["mjx"].opt.iterations, models["mjx"].opt.ls_iterations, models["mjx"].opt.noslip_iterations) == (7, 3, 0)
     uncapped = sim_options(EvalConfig(mjx_iterations=None, mjx_ls_iterations=None), gravity=True, mjx=True)
     assert (uncapped.iterations, uncapped.ls_iterations) == (100, 50)
+    # MuJoCo Warp: the CPU judge's model unless capped, noslip kept either way
+    warp = sim_options(cfg, gravity=True, warp=True)
+    assert (warp.iterations, warp.ls_iterations, warp.noslip_iterations) == (100, 50, 3)
+    capped = sim_options(EvalConfig(warp_iterations=10), gravity=True, warp=True)
+    assert (capped.iterations, capped.ls_iterations, capped.noslip_iterations) == (10, 50, 3)
 
 
 @pytest.mark.slow

@@ -51,7 +51,7 @@ class EvalConfig(BaseModel):
     # -- simulator
     timestep: float = Field(0.001, gt=0)
     impratio: float = Field(3.0, gt=0)
-    noslip_iterations: int = Field(3, ge=0, description="CPU only: MJX has no noslip solver and uses 0")
+    noslip_iterations: int = Field(3, ge=0, description="CPU and MuJoCo Warp: MJX has no noslip solver and uses 0")
     iterations: int = Field(100, ge=1, description="constraint-solver iterations (MuJoCo's default)")
     ls_iterations: int = Field(50, ge=1, description="line-search iterations (MuJoCo's default)")
     mjx_iterations: int | None = Field(
@@ -65,6 +65,10 @@ class EvalConfig(BaseModel):
         False, description="MJX only: run the protocols' early exit as a queue of batch slots (a decided grasp's "
                            "slot takes the next grasp). Off: every grasp runs the whole schedule in fixed batches, "
                            "which measured 3.3x faster on an H100 for 518 data-generation candidates (kinflow)")
+    warp_iterations: int | None = Field(
+        None, ge=1, description="MuJoCo Warp only; None: `iterations` (the CPU judge's model as it is). A batch "
+                                "iterates until its slowest world converges, so a cap is faster (kinflow)")
+    warp_ls_iterations: int | None = Field(None, ge=1, description="MuJoCo Warp only; None: `ls_iterations` (kinflow)")
     max_speed: float = Field(100.0, gt=0, description="m/s or rad/s; faster is 'sim_unstable' (kinflow)")
 
     @property

@@ -39,6 +39,10 @@ def _setup(scene, spec, grasps, config):
     return scene, spec, target_ids(scene, grasps), config or EvalConfig()
 
 
+def _options(cfg, backend, *, gravity):
+    return sim_options(cfg, gravity=gravity, mjx=backend == "mjx", warp=backend == "warp")
+
+
 def _device_world(backend, job, model, chunk):
     """The backend's world for ``job`` (kept: its device model and compiled programs are reused)."""
     if backend == "mjx":
@@ -129,7 +133,7 @@ def collision_check(scene: Target, spec: GripperSpec | str, grasps: GraspSet, co
         1 other object, 2 table, -1 none), columns: pose, +x, -x, +y, -y, +z, -z.
     """
     scene, spec, targets, cfg = _setup(scene, spec, grasps, config)
-    job, model = build_job(scene, spec, options=sim_options(cfg, gravity=False, mjx=backend == "mjx"), base_dir=base_dir,
+    job, model = build_job(scene, spec, options=_options(cfg, backend, gravity=False), base_dir=base_dir,
                            cylinder_segments=MJX_CYLINDER_SEGMENTS if backend == "mjx" else 0)
     dofs = spec.q_open if cfg.collision_dofs == "open" else None
     n = len(grasps)
@@ -188,7 +192,7 @@ def impulse_test(scene: Target, spec: GripperSpec | str, grasps: GraspSet, confi
     """
     scene, spec, targets, cfg = _setup(scene, spec, grasps, config)
     sched = impulse_schedule(cfg, cfg.resolved_close_steps(spec))
-    opts = sim_options(cfg, gravity=False, mjx=backend == "mjx")
+    opts = _options(cfg, backend, gravity=False)
     items = []
     for oid in dict.fromkeys(targets):
         idx = np.flatnonzero(targets == oid)
@@ -212,7 +216,7 @@ def lift_test(scene: Target, spec: GripperSpec | str, grasps: GraspSet, config: 
     """
     scene, spec, targets, cfg = _setup(scene, spec, grasps, config)
     sched = lift_schedule(cfg, cfg.resolved_close_steps(spec))
-    job, model = build_job(scene, spec, options=sim_options(cfg, gravity=True, mjx=backend == "mjx"), base_dir=base_dir,
+    job, model = build_job(scene, spec, options=_options(cfg, backend, gravity=True), base_dir=base_dir,
                            cylinder_segments=MJX_CYLINDER_SEGMENTS if backend == "mjx" else 0)
     items = [((job, model, grasp_batch(job, model, spec, grasps, targets)), np.arange(len(grasps)))] if len(grasps) else []
     return _dynamic("lift", sched, items, len(grasps), spec, cfg, backend, targets, scene.id,

@@ -51,9 +51,13 @@ def target_ids(scene: SceneSpec, grasps: GraspSet) -> np.ndarray:
     return ids.astype(str)
 
 
-def sim_options(cfg, *, gravity: bool, mjx: bool = False) -> SimOptions:
-    iterations = (cfg.mjx_iterations or cfg.iterations) if mjx else cfg.iterations
-    ls_iterations = (cfg.mjx_ls_iterations or cfg.ls_iterations) if mjx else cfg.ls_iterations
+def sim_options(cfg, *, gravity: bool, mjx: bool = False, warp: bool = False) -> SimOptions:
+    """The simulator options of a backend's worlds: MJX's and MuJoCo Warp's solver caps, MJX without noslip."""
+    iterations, ls_iterations = cfg.iterations, cfg.ls_iterations
+    if mjx:
+        iterations, ls_iterations = cfg.mjx_iterations or iterations, cfg.mjx_ls_iterations or ls_iterations
+    elif warp:
+        iterations, ls_iterations = cfg.warp_iterations or iterations, cfg.warp_ls_iterations or ls_iterations
     return SimOptions(timestep=cfg.timestep, impratio=cfg.impratio, noslip_iterations=0 if mjx else cfg.noslip_iterations,
                       iterations=iterations, ls_iterations=ls_iterations,
                       gravity=(0.0, 0.0, -cfg.gravity if gravity else 0.0))
