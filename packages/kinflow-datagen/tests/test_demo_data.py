@@ -100,3 +100,16 @@ def test_njd_needs_two_held_grasps():
     assert isinstance(v, float) and 0.0 < v <= 1.0
     u = 2 * (q[:2] - spec.lower) / (spec.upper - spec.lower) - 1
     assert v == pytest.approx(float(np.mean(np.std(u, axis=0))))
+
+
+def test_the_gpu_demo_judges_with_mujoco_warp_where_installed(monkeypatch):
+    """MuJoCo Warp simulates the CPU judge's own model, so a GPU run labels as the CPU would; MJX
+    only where Warp is missing."""
+    import importlib.util
+
+    cpu, gpu = DemoConfig.for_device("cpu"), DemoConfig.for_device("gpu")
+    assert cpu.backend == "cpu"
+    assert gpu.backend == ("warp" if importlib.util.find_spec("warp") else "mjx")
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "warp" else real(name, *a))
+    assert gpu.backend == "mjx"

@@ -223,7 +223,8 @@ def demo(
     device: Device = typer.Option(Device.cpu, "--device", case_sensitive=False,
                                   help="cpu: the small run (tiny network, quick judge protocol, MuJoCo processes); "
                                   "gpu: GPU-sized (reference network, 512 candidates, 128 grasps per scene, 256 "
-                                  "samples, MJX judge with the reference protocol); needs JAX with a GPU backend"),
+                                  "samples, the MuJoCo Warp judge (MJX without kinflow-eval[warp]) with the reference protocol); needs "
+                                  "JAX with a GPU backend"),
     seed: int = typer.Option(0, "--seed"),
     candidates: Optional[int] = typer.Option(None, min=1, help="sampled grasps per object and gripper (default 48; 512 with --device gpu)"),
     points: Optional[int] = typer.Option(None, min=64, help="points per scene cloud (default 2048; 8192 with --device gpu)"),

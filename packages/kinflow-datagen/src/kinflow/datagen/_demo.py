@@ -27,7 +27,7 @@ SAMPLE_STEPS = 20  # Euler steps of the flow, the reference's
 MODES = ("plain", "guided")  # without / with collision-aware guidance
 
 # What each --device runs when an option is not given: a few minutes on 2 CPU cores, or a GPU-sized run
-# (the datagen and TrainConfig defaults, the reference network, the MJX judge with the reference protocol).
+# (the datagen and TrainConfig defaults, the reference network, the GPU judge (MuJoCo Warp, else MJX) with the reference protocol).
 DEVICE_DEFAULTS = {
     "cpu": dict(scenes=4, candidates=48, points=2048, resolution=160, grasps_per_scene=32, samples=32,
                 max_steps=2000, model="tiny", quick_eval=True, min_held=12),
@@ -75,8 +75,13 @@ class DemoConfig(BaseModel):
 
     @property
     def backend(self) -> str:
-        """The judge's backend: MuJoCo processes on the CPU, MJX on the GPU."""
-        return "mjx" if self.device == "gpu" else "cpu"
+        """The judge's backend: MuJoCo processes on the CPU; on the GPU MuJoCo Warp where installed
+        (the CPU judge's model), else MJX."""
+        if self.device != "gpu":
+            return "cpu"
+        from kinflow.eval import gpu_backend
+
+        return gpu_backend()
 
     def flownet(self):
         from kinflow.core.model import FlowNetConfig

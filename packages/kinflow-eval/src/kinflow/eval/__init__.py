@@ -1,4 +1,4 @@
-"""kinflow eval: the grasp-execution simulator (MuJoCo / MJX), protocols, metrics and reports.
+"""kinflow eval: the grasp-execution simulator (MuJoCo / MJX / MuJoCo Warp), protocols, metrics and reports.
 
 Names load on first use (PEP 562), so the CPU backend's pool workers import MuJoCo and NumPy only,
 not JAX; ``from kinflow.eval import lift_test`` works as usual.
@@ -23,6 +23,7 @@ _EXPORTS = {
     "evaluate": "_protocols",
     "impulse_test": "_protocols",
     "lift_test": "_protocols",
+    "gpu_backend": "_protocols",
     "Rate": "_metrics",
     "collision_rate": "_metrics",
     "gripper_cell": "_metrics",

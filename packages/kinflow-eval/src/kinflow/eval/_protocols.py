@@ -39,6 +39,15 @@ def _setup(scene, spec, grasps, config):
     return scene, spec, target_ids(scene, grasps), config or EvalConfig()
 
 
+def gpu_backend() -> str:
+    """The GPU judge to use: ``"warp"`` where MuJoCo Warp is installed (it simulates the CPU judge's
+    own model, so its labels are the CPU's), else ``"mjx"`` (whose verdicts on mesh objects differ
+    from the CPU's; see the evaluation docs)."""
+    import importlib.util
+
+    return "warp" if importlib.util.find_spec("warp") is not None else "mjx"
+
+
 def _options(cfg, backend, *, gravity):
     return sim_options(cfg, gravity=gravity, mjx=backend == "mjx", warp=backend == "warp")
 
