@@ -156,3 +156,38 @@ def test_projected_targets_are_reachable_and_converge_more_often():
         gcfg = GraspDataConfig(candidates_per_object=32, contact=cfg.model_copy(update={"targets": mode}))
         kept[mode] = len(sample_candidates(spec, obj, gcfg, seed=0)[0])
     assert kept["projected"] >= 6 and kept["projected"] >= 4 * max(kept["region"], 1), kept
+
+
+def test_vectorised_target_helpers_equal_brute_force():
+    """The KD-tree nearest-region-point search, the batched look-at and the blocked through-depth
+    give what one seed at a time over every point gives (queries far from their region included)."""
+    from kinflow.datagen._contact_matching import _look_at, _nearest_in_region, _through_depth
+
+    rng = np.random.default_rng(3)
+    pts = rng.normal(size=(3000, 3)) * 0.05
+    nrm = pts / np.linalg.norm(pts, axis=1, keepdims=True)
+    centres = pts[rng.choice(len(pts), 12, replace=False)]
+    queries = centres[:, None] + rng.normal(size=(12, 9, 3)) * 0.03
+    queries[0, :3] += 0.5  # far from the object: none of the k nearest points lies in the region
+    nn, gap = _nearest_in_region(pts, centres, queries, 0.04)
+    for i in range(12):
+        region = np.flatnonzero(np.linalg.norm(pts - centres[i], axis=1) < 0.04)
+        for j in range(9):
+            d = np.linalg.norm(pts[region] - queries[i, j], axis=1)
+            assert nn[i * 9 + j] == region[np.argmin(d)]
+            assert np.isclose(gap[i * 9 + j], d.min())
+
+    up = np.array([0.0, 0.0, 1.0])
+    dirs = np.concatenate([rng.normal(size=(20, 3)), [[0, 0, -1.0], [0, 0, 1.0]]])
+    R = _look_at(dirs, up)
+    np.testing.assert_allclose(R @ up, dirs / np.linalg.norm(dirs, axis=1, keepdims=True), atol=1e-9)
+    np.testing.assert_allclose(R @ np.transpose(R, (0, 2, 1)), np.broadcast_to(np.eye(3), R.shape), atol=1e-9)
+    np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-9)
+
+    sp, sn = pts[:70], nrm[:70]
+    depth = _through_depth(pts, nrm, sp, sn, cap=0.2, radius=0.01, block=16)
+    for i in range(70):
+        d = pts - sp[i]
+        s = -(d @ sn[i])
+        ok = (s > 0.005) & (np.einsum("ij,ij->i", d, d) - s**2 < 0.01**2) & (nrm @ sn[i] < 0)
+        assert np.isclose(depth[i], min(s[ok].min(), 0.2) if ok.any() else 0.2)

@@ -63,19 +63,23 @@ def _fps_np(points: np.ndarray, k: int, start: int = 0) -> np.ndarray:
     return farthest_point_sampling_cpu(points, min(k, len(points)), start=start)
 
 
-def _look_at(direction: np.ndarray, up_hint: np.ndarray) -> np.ndarray:
-    """Rotation taking base-frame ``up_hint`` onto ``direction`` (shortest arc)."""
+def _look_at(directions: np.ndarray, up_hint: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotations taking base-frame ``up_hint`` onto each of ``directions`` (N, 3) (shortest arc)."""
     a = up_hint / np.linalg.norm(up_hint)
-    b = direction / np.linalg.norm(direction)
+    b = directions / np.linalg.norm(directions, axis=-1, keepdims=True)
     v = np.cross(a, b)
-    c = float(a @ b)
-    if c < -1 + 1e-8:
+    c = b @ a
+    K = np.zeros((len(b), 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
+    flip = c < -1 + 1e-8
+    R = np.eye(3) + K + (K @ K) / np.where(flip, 1.0, 1 + c)[:, None, None]
+    if flip.any():  # opposite: a half turn about an axis perpendicular to a
         perp = np.array([1.0, 0, 0]) if abs(a[0]) < 0.9 else np.array([0, 1.0, 0])
-        v = np.cross(a, perp)
-        v /= np.linalg.norm(v)
-        return 2 * np.outer(v, v) - np.eye(3)
-    K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-    return np.eye(3) + K + K @ K / (1 + c)
+        w = np.cross(a, perp)
+        w /= np.linalg.norm(w)
+        R[flip] = 2 * np.outer(w, w) - np.eye(3)
+    return R
 
 
 def _initial_poses(spec, seeds_p, seeds_n, offset, rng, q=None):
@@ -87,7 +91,7 @@ def _initial_poses(spec, seeds_p, seeds_n, offset, rng, q=None):
     centroid = contact_centroids(spec, spec.q_open if q is None else q).mean(0)
     th = rng.uniform(0, 2 * np.pi, size=len(seeds_n))
     rolls = np.asarray(so3_exp(jnp.asarray(-np.asarray(seeds_n) * th[:, None], jnp.float32)), float)  # one batched call
-    Rs = np.einsum("nij,njk->nik", rolls, np.stack([_look_at(-n, a) for n in seeds_n]))
+    Rs = np.einsum("nij,njk->nik", rolls, _look_at(-np.asarray(seeds_n, float), a))
     ts = np.asarray(seeds_p) + np.reshape(offset, (-1, 1)) * np.asarray(seeds_n) - Rs @ centroid
     return Rs, ts
 
@@ -143,33 +147,54 @@ def _projected(spec, points, normals, seeds, cfg, rng):
     half = 0.5 * _through_depth(points, normals, sp, sn, cfg.region_radius)
     R, t = _initial_poses(spec, np.repeat(sp, m, 0), np.repeat(sn, m, 0), -np.repeat(half, m), rng, q=q0)  # (S·m, …)
     world = (np.einsum("nij,kj->nki", R, tips) + t[:, None]).reshape(len(seeds), m, -1, 3)  # (S, m, K, 3)
-    tp, tn, Rk, tk = [], [], [], []
-    for i, near in enumerate(_region_points(points, seeds, cfg.region_radius)):
-        P = points[near]
-        w = world[i].reshape(-1, 3)
-        dd = np.einsum("ij,ij->i", w, w)[:, None] + np.einsum("ij,ij->i", P, P)[None] - 2.0 * w @ P.T
-        nn = near[np.argmin(dd, axis=1)].reshape(m, -1)  # (m, K)
-        gap = np.sqrt(np.maximum(np.min(dd, axis=1), 0)).reshape(m, -1).mean(1)
-        score = np.linalg.norm(normals[nn].mean(1), axis=-1) + gap / cfg.region_radius
-        b = int(np.argmin(score))
-        tp.append(points[nn[b]] + cfg.target_offset * normals[nn[b]])
-        tn.append(normals[nn[b]])
-        Rk.append(R[i * m + b])
-        tk.append(t[i * m + b])
-    return np.asarray(tp), np.asarray(tn), np.asarray(Rk), np.asarray(tk)
+    K = world.shape[2]
+    nn, gap = _nearest_in_region(points, sp, world.reshape(len(seeds), -1, 3), cfg.region_radius)
+    nn, gap = nn.reshape(len(seeds), m, K), gap.reshape(len(seeds), m, K)
+    score = np.linalg.norm(normals[nn].mean(2), axis=-1) + gap.mean(2) / cfg.region_radius  # (S, m)
+    b = np.argmin(score, axis=1)
+    pick = nn[np.arange(len(seeds)), b]  # (S, K)
+    best = np.arange(len(seeds)) * m + b
+    return points[pick] + cfg.target_offset * normals[pick], normals[pick], R[best], t[best]
 
 
-def _through_depth(points, normals, sp, sn, cap, radius=0.01):
+def _nearest_in_region(points, centres, queries, radius, k: int = 16):
+    """For each centre i and each of its queries (S, Q, 3): the index of the surface point nearest to
+    the query among those within ``radius`` of the centre, and its distance — exact: through a
+    KD-tree's ``k`` nearest points, and over the whole region for the queries none of whose ``k``
+    nearest points lies in it."""
+    from scipy.spatial import cKDTree
+
+    S, Q = queries.shape[:2]
+    flat = queries.reshape(-1, 3)
+    owner = np.repeat(np.arange(S), Q)
+    dist, idx = cKDTree(points).query(flat, k=min(k, len(points)))
+    dist, idx = dist.reshape(len(flat), -1), idx.reshape(len(flat), -1)
+    inside = np.sum((points[idx] - centres[owner][:, None]) ** 2, axis=-1) < radius**2
+    first = np.argmax(inside, axis=1)
+    rows = np.arange(len(flat))
+    nn, gap = idx[rows, first], dist[rows, first]
+    for r in np.flatnonzero(~inside.any(axis=1)):
+        region = np.flatnonzero(np.sum((points - centres[owner[r]]) ** 2, axis=-1) < radius**2)
+        if len(region) == 0:  # a seed is a surface point: its region holds at least itself
+            region = np.array([int(np.argmin(np.sum((points - centres[owner[r]]) ** 2, axis=-1)))])
+        d2 = np.sum((points[region] - flat[r]) ** 2, axis=-1)
+        j = int(np.argmin(d2))
+        nn[r], gap[r] = region[j], np.sqrt(d2[j])
+    return nn, gap
+
+
+def _through_depth(points, normals, sp, sn, cap, radius=0.01, block: int = 64):
     """(S,) distance from each seed along its −normal to the nearest surface sample within
-    ``radius`` of that line whose normal faces the other way (``cap`` where none)."""
-    out = np.full(len(sp), cap)
-    for i in range(len(sp)):
-        d = points - sp[i]
-        s = -(d @ sn[i])
-        r2 = np.einsum("ij,ij->i", d, d) - s**2
-        ok = (s > 0.005) & (r2 < radius**2) & (normals @ sn[i] < 0)
-        if ok.any():
-            out[i] = min(float(s[ok].min()), cap)
+    ``radius`` of that line whose normal faces the other way (``cap`` where none); ``block`` seeds
+    at a time against every sample."""
+    out = np.full(len(sp), float(cap))
+    sq = np.einsum("ij,ij->i", points, points)
+    for i in range(0, len(sp), block):
+        p, n = sp[i : i + block], sn[i : i + block]
+        s = -(points @ n.T - np.einsum("ij,ij->i", p, n)[None])  # (M, b) along −normal
+        d2 = sq[:, None] - 2.0 * points @ p.T + np.einsum("ij,ij->i", p, p)[None]  # (M, b)
+        ok = (s > 0.005) & (d2 - s**2 < radius**2) & (normals @ n.T < 0)
+        out[i : i + block] = np.minimum(np.where(ok, s, np.inf).min(axis=0, initial=np.inf), cap)
     return out
 
 
