@@ -59,11 +59,11 @@ def test_mjx_worlds_of_one_structure_share_a_program(helpers):
     large = large.model_copy(update={"objects": [large.objects[0].model_copy(update={"object": box2})]})
     grasps2 = GraspSet(grasps.gripper, grasps.poses, grasps.dofs, ["another_box"] * len(grasps))
     _mjx._PROGRAMS.clear()
-    _protocols._MJX_WORLDS.clear()
+    _protocols._DEVICE_WORLDS.clear()
     first = collision_check(small, "franka", grasps, backend="mjx")
     shared = collision_check(large, "franka", grasps2, backend="mjx")
     assert not np.array_equal(first.info["penetration"], shared.info["penetration"])  # the sizes matter
-    assert len(_mjx._PROGRAMS) == 1 and len(_protocols._MJX_WORLDS) == 2
+    assert len(_mjx._PROGRAMS) == 1 and len(_protocols._DEVICE_WORLDS) == 2
     _mjx._PROGRAMS.clear()
     alone = collision_check(large, "franka", grasps2, backend="mjx")
     assert shared.reasons == alone.reasons
@@ -103,9 +103,9 @@ def test_mjx_early_exit_matches_the_full_schedule(helpers):
     cfg = EvalConfig.quick()
     scene = helpers.box_scene()
     grasps = helpers.mixed_franka_grasps(n=10, seed=4)
-    _protocols._MJX_WORLDS.clear()
+    _protocols._DEVICE_WORLDS.clear()
     full = impulse_test(scene, "franka", grasps, cfg, backend="mjx", chunk_size=4, early_exit=False)
-    (world,) = _protocols._MJX_WORLDS.values()
+    (world,) = _protocols._DEVICE_WORLDS.values()
     steps_full = world.steps_simulated
     early = impulse_test(scene, "franka", grasps, cfg.model_copy(update={"mjx_early_exit": True}), backend="mjx",
                          chunk_size=4)

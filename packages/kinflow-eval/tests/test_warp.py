@@ -51,9 +51,9 @@ def test_warp_early_exit_stops_a_batch_once_every_grasp_is_decided(helpers):
     grasps = helpers.mixed_franka_grasps(n=6, seed=6)
     failing = grasps.subset([i for i in range(6) if i % 3])
     quick = EvalConfig.quick()
-    _protocols._MJX_WORLDS.clear()
+    _protocols._DEVICE_WORLDS.clear()
     full = impulse_test(scene, "franka", failing, quick, backend="warp", early_exit=False)
-    (world,) = _protocols._MJX_WORLDS.values()
+    (world,) = _protocols._DEVICE_WORLDS.values()
     steps_full = world.steps_simulated
     early = impulse_test(scene, "franka", failing, quick, backend="warp")
     steps_early = world.steps_simulated - steps_full

@@ -158,8 +158,9 @@ def _projected(spec, points, normals, seeds, cfg, rng):
 
 
 def _nearest_in_region(points, centres, queries, radius, k: int = 16):
-    """For each centre i and each of its queries (S, Q, 3): the index of the surface point nearest to
-    the query among those within ``radius`` of the centre, and its distance — exact: through a
+    """For each centre i (a surface point, so its region holds at least itself) and each of its
+    queries (S, Q, 3): the index of the surface point nearest to the query among those within
+    ``radius`` of the centre, and its distance — exact: through a
     KD-tree's ``k`` nearest points, and over the whole region for the queries none of whose ``k``
     nearest points lies in it."""
     from scipy.spatial import cKDTree
@@ -175,8 +176,6 @@ def _nearest_in_region(points, centres, queries, radius, k: int = 16):
     nn, gap = idx[rows, first], dist[rows, first]
     for r in np.flatnonzero(~inside.any(axis=1)):
         region = np.flatnonzero(np.sum((points - centres[owner[r]]) ** 2, axis=-1) < radius**2)
-        if len(region) == 0:  # a seed is a surface point: its region holds at least itself
-            region = np.array([int(np.argmin(np.sum((points - centres[owner[r]]) ** 2, axis=-1)))])
         d2 = np.sum((points[region] - flat[r]) ** 2, axis=-1)
         j = int(np.argmin(d2))
         nn[r], gap[r] = region[j], np.sqrt(d2[j])

@@ -8,7 +8,7 @@ import hashlib
 import mujoco
 import numpy as np
 
-from ._job import GRIPPER, TABLE
+from ._job import GRIPPER, SHIFTS, TABLE
 
 _MODELS: dict[str, tuple] = {}
 
@@ -66,7 +66,7 @@ def _contacts(data, owner, target: int) -> int:
 def collision_chunk(job, batch, shift: float) -> dict[str, np.ndarray]:
     """Penetration (n, 7) and what it touches (n, 7) at the pose and its +-shift along local x, y, z."""
     model, data = _world(job)
-    offsets = np.concatenate([np.zeros((1, 3)), np.repeat(np.eye(3), 2, axis=0) * np.tile([1.0, -1.0], 3)[:, None]]) * shift
+    offsets = SHIFTS * shift
     n = len(batch)
     pen = np.zeros((n, 7), np.float32)
     kind = np.full((n, 7), -1, np.int8)

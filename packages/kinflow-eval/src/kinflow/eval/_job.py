@@ -8,6 +8,8 @@ import dataclasses
 import numpy as np
 
 GRIPPER, TABLE, NONE = -3, -2, -1  # geom owners; objects are 0..O-1
+# the collision check's 7 poses as unit shifts in the base frame: the pose, then +x, -x, +y, -y, +z, -z
+SHIFTS = np.concatenate([np.zeros((1, 3)), np.repeat(np.eye(3), 2, axis=0) * np.tile([1.0, -1.0], 3)[:, None]])
 
 
 @dataclasses.dataclass(frozen=True)

@@ -15,7 +15,7 @@ import dataclasses
 
 import numpy as np
 
-from ._job import GRIPPER, TABLE
+from ._job import GRIPPER, SHIFTS, TABLE
 from ._world import batch_bucket
 
 _PROGRAMS: dict = {}  # structure key → jitted program, shared by worlds
@@ -124,7 +124,7 @@ class MjxWorld:
 
     def _collision_one(self, w, pos, quat, R, qj, ctrl, target, shift):
         jax, jnp, _ = _jax()
-        offsets = jnp.concatenate([jnp.zeros((1, 3)), jnp.repeat(jnp.eye(3), 2, axis=0) * jnp.tile(jnp.array([1.0, -1.0]), 3)[:, None]])
+        offsets = jnp.asarray(SHIFTS, jnp.float32)
         def at(off):
             d = self._place(w, pos + R @ (off * shift), quat, qj, ctrl)
             return self._penetration(w, d, target)

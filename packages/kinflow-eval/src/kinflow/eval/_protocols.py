@@ -27,7 +27,7 @@ BACKENDS = ("cpu", "mjx", "warp")
 Target = SceneSpec | ObjectSpec | PlacedObject
 PROTOCOLS = ("collision", "impulse", "lift")
 MJX_CYLINDER_SEGMENTS = 32
-_MJX_WORLDS: dict[str, object] = {}
+_DEVICE_WORLDS: dict[str, object] = {}
 
 
 def _setup(scene, spec, grasps, config):
@@ -60,11 +60,11 @@ def _device_world(backend, job, model, chunk):
         from ._warp import WarpWorld as World
 
     key = f"{backend}/" + hashlib.sha1(job.xml.encode()).hexdigest() + f"/{chunk}"
-    if key not in _MJX_WORLDS:
-        if len(_MJX_WORLDS) >= 8:
-            _MJX_WORLDS.pop(next(iter(_MJX_WORLDS)))
-        _MJX_WORLDS[key] = World(job, model, chunk=chunk)
-    return _MJX_WORLDS[key]
+    if key not in _DEVICE_WORLDS:
+        if len(_DEVICE_WORLDS) >= 8:
+            _DEVICE_WORLDS.pop(next(iter(_DEVICE_WORLDS)))
+        _DEVICE_WORLDS[key] = World(job, model, chunk=chunk)
+    return _DEVICE_WORLDS[key]
 
 
 def _default_chunk(backend: str) -> int:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._job import GRIPPER, TABLE
+from ._job import GRIPPER, SHIFTS, TABLE
 from ._world import batch_bucket
 
 _READY: list = []
@@ -82,7 +82,8 @@ class WarpWorld:
         chunk: the most worlds stepped together; smaller grasp sets use the power of two at or above
             their size.
         contacts_per_world, constraints_per_world: contact and constraint capacity; a batch that
-            fills either is rerun with twice the capacity (MuJoCo Warp would drop what does not fit).
+            fills either at the end of a schedule segment is rerun with twice the capacity (MuJoCo
+            Warp would drop what does not fit).
     """
 
     def __init__(self, job, model, *, chunk: int = 4096, contacts_per_world: int = 64,
@@ -94,7 +95,7 @@ class WarpWorld:
         self.device = wp.get_device()
         with wp.ScopedDevice(self.device):
             self.m = mjw.put_model(model)
-        self._data: dict[int, tuple] = {}
+        self._data: dict[int, dict] = {}  # batch size -> device data, saved state, captured step
         self.steps_simulated = 0
 
     # ------------------------------------------------------------------ data of one batch size
@@ -108,7 +109,7 @@ class WarpWorld:
         with wp.ScopedDevice(self.device):
             d = mjw.make_data(self.model, nworld=B, naconmax=B * cap, njmax=nj)
             saved = {k: wp.clone(getattr(d, k)) for k in ("qpos", "qvel", "act", "qacc_warmstart", "time")}
-        return {"d": d, "saved": saved, "graph": None, "cap": cap, "njmax": nj}
+        return {"d": d, "saved": saved, "graph": None, "njmax": nj}
 
     def _get(self, B: int):
         if B not in self._data:
@@ -171,8 +172,7 @@ class WarpWorld:
 
     # ------------------------------------------------------------------ protocols
     def collision(self, batch, shift: float, progress=None) -> dict[str, np.ndarray]:
-        offsets = np.concatenate([np.zeros((1, 3)), np.repeat(np.eye(3), 2, axis=0) * np.tile([1.0, -1.0], 3)[:, None]]) * shift
-        return self._chunks(batch, lambda slot, b: self._collision_chunk(slot, b, offsets))
+        return self._chunks(batch, lambda slot, b: self._collision_chunk(slot, b, SHIFTS * shift))
 
     def _collision_chunk(self, slot, b, offsets):
         n = len(b.target)
@@ -245,13 +245,13 @@ class WarpWorld:
             last = {"alpha": alpha, "lift": lift, "push": pushed}
             self._step(slot, nsteps)
             self.steps_simulated += B * nsteps
+            if self._full(slot):  # seen at the end of each segment (MuJoCo Warp counts a step's contacts)
+                return None
             if save:
                 for k, v in slot["saved"].items():
                     wp.copy(v, getattr(d, k))
             if check < 0:
                 continue
-            if self._full(slot):
-                return None
             _, _, nc = _per_world(d, owner, b.target)
             qpos, qvel = d.qpos.numpy(), d.qvel.numpy()
             bad = (~np.isfinite(qpos).all(1) | ~np.isfinite(qvel).all(1)
