@@ -43,3 +43,15 @@ def machine() -> str:
 def solver_caps(text: str) -> list[tuple[int, int]]:
     """``"10/5,4/4"`` → [(10, 5), (4, 4)]: MJX solver iterations / line-search iterations."""
     return [tuple(int(v) for v in x.split("/")) for x in text.split(",")]
+
+
+JUDGES = ("cpu", "mjx", "warp")
+
+
+def judge_backends(ap, text: str) -> list[str]:
+    """``--backend`` of the judge benchmarks: a comma list of cpu, mjx, warp ('both': cpu,mjx)."""
+    backends = ["cpu", "mjx"] if text == "both" else text.split(",")
+    unknown = sorted(set(backends) - set(JUDGES))
+    if unknown:
+        ap.error(f"--backend: unknown {unknown} (choose from {', '.join(JUDGES)})")
+    return backends

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import machine, solver_caps  # noqa: E402
+from _common import judge_backends, machine, solver_caps  # noqa: E402
 from kinflow.core import GraspSet, registry  # noqa: E402
 from kinflow.datagen import procedural_objects  # noqa: E402
 from kinflow.datagen._grasp_data import GraspDataConfig, sample_candidates  # noqa: E402
@@ -113,9 +113,7 @@ def main() -> None:
     if a.mjx_solver:
         ((it, ls),) = solver_caps(a.mjx_solver)
         ecfg = ecfg.model_copy(update={"mjx_iterations": it, "mjx_ls_iterations": ls})
-    backends = ("cpu", "mjx") if a.backend == "both" else tuple(a.backend.split(","))
-    if set(backends) - {"cpu", "mjx", "warp"}:
-        ap.error(f"--backend: unknown {sorted(set(backends) - {'cpu', 'mjx', 'warp'})} (choose from cpu, mjx, warp)")
+    backends = judge_backends(ap, a.backend)
     result = {"machine": machine(), "args": vars(a)}
     for b in backends:
         rows = []

@@ -30,7 +30,7 @@ import mujoco
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import machine, solver_caps  # noqa: E402
+from _common import judge_backends, machine, solver_caps  # noqa: E402
 from kinflow.core import (  # noqa: E402
     GraspSet,
     ObjectSpec,
@@ -193,10 +193,7 @@ def main() -> None:
                     help="comma-separated ITERATIONS/LS_ITERATIONS caps for MuJoCo Warp, each measured "
                          "(default: the CPU judge's)")
     args = ap.parse_args()
-    backends = ["cpu", "mjx"] if args.backend == "both" else args.backend.split(",")
-    unknown = sorted(set(backends) - {"cpu", "mjx", "warp"})
-    if unknown:
-        ap.error(f"--backend: unknown {unknown} (choose from cpu, mjx, warp)")
+    backends = judge_backends(ap, args.backend)
     cfg = EvalConfig.quick() if args.quick else EvalConfig()
     workers = args.workers or default_workers()
     mjx_opts = sim_options(cfg, gravity=False, mjx=True)
