@@ -84,6 +84,44 @@ def test_warp_reruns_a_batch_that_overflows_its_contacts(helpers):
     assert (a["penetration"] > 0).any()
 
 
+def test_warp_capacity_check_sees_a_fill_between_two_reads(helpers):
+    """Close a Franka grasp on the box, then open it: contacts rise and fall back to none within
+    one stretch of steps. The capacity check sees the largest count of any step (read step by
+    step for the reference), so a batch that filled its room mid-stretch is caught although the
+    last step's count is low."""
+    from kinflow.core import registry
+    from kinflow.eval._protocols import _setup
+    from kinflow.eval._warp import WarpWorld
+    from kinflow.eval._world import build_job, grasp_batch, sim_options
+
+    grasps = helpers.mixed_franka_grasps(n=1, seed=7)  # a centred grasp that holds
+    scene, spec, targets, cfg = _setup(helpers.box_scene(), registry.get("franka"), grasps, None)
+    job, model = build_job(scene, spec, options=sim_options(cfg, gravity=False))
+    batch = grasp_batch(job, model, spec, grasps, targets, spec.q_open)
+
+    def close_then_open(world, stepwise):
+        slot = world._get(1)
+        d = slot["d"]
+        world._place(slot, batch)
+        counts = [int(d.nacon.numpy()[0])]
+        ctrl = np.zeros((1, model.nu), np.float32)
+        for n, target in ((150, batch.ctrl_closed), (300, batch.ctrl_grasp[0])):
+            ctrl[0, job.actuator_ids] = target
+            d.ctrl.assign(ctrl)
+            for k in [1] * n if stepwise else [n]:
+                world._step(slot, k)
+                counts.append(int(d.nacon.numpy()[0]))
+        return counts, slot
+
+    counts, _ = close_then_open(WarpWorld(job, model, chunk=1), stepwise=True)
+    _, slot = close_then_open(WarpWorld(job, model, chunk=1), stepwise=False)
+    assert max(counts) >= 8 and counts[-1] == 0, counts
+    assert int(slot["peak"].numpy()[0]) == max(counts)
+    tight = WarpWorld(job, model, chunk=1, contacts_per_world=max(counts) - 2)
+    last, slot = close_then_open(tight, stepwise=False)
+    assert last[-1] < slot["d"].naconmax and tight._full(slot)
+
+
 @pytest.mark.slow
 def test_warp_dexterous_power_grasp_holds(helpers):
     """The hand-built Shadow power grasp on a capsule holds under Warp as on the CPU; the same

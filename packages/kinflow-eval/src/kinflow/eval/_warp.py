@@ -22,6 +22,7 @@ from ._job import GRIPPER, SHIFTS, TABLE
 from ._world import batch_bucket
 
 _READY: list = []
+_KERNELS: dict = {}
 
 
 class WarpUnavailable(RuntimeError):
@@ -46,6 +47,24 @@ def _warp():
         wp.init()
         _READY.append(True)
     return wp, mjw
+
+
+def _peak_kernel():
+    """A kernel that raises ``peak`` to this step's contact count and each world's constraint
+    count: launched after every step (inside the captured graph on CUDA), it shows a fill that
+    happens between two host reads, which MuJoCo Warp's per-step counters forget."""
+    if "peak" not in _KERNELS:
+        wp, _ = _warp()
+
+        @wp.kernel
+        def peak(nacon: wp.array(dtype=int), nefc: wp.array(dtype=int), out: wp.array(dtype=int)):
+            w = wp.tid()
+            if w == 0:
+                wp.atomic_max(out, 0, nacon[0])
+            wp.atomic_max(out, 1, nefc[w])
+
+        _KERNELS["peak"] = peak
+    return _KERNELS["peak"]
 
 
 def _per_world(d, owner, targets):
@@ -82,8 +101,8 @@ class WarpWorld:
         chunk: the most worlds stepped together; smaller grasp sets use the power of two at or above
             their size.
         contacts_per_world, constraints_per_world: contact and constraint capacity; a batch that
-            fills either at the end of a schedule segment is rerun with twice the capacity (MuJoCo
-            Warp would drop what does not fit).
+            fills either at any step is rerun with twice the capacity (MuJoCo Warp would drop
+            what does not fit).
     """
 
     def __init__(self, job, model, *, chunk: int = 4096, contacts_per_world: int = 64,
@@ -109,7 +128,8 @@ class WarpWorld:
         with wp.ScopedDevice(self.device):
             d = mjw.make_data(self.model, nworld=B, naconmax=B * cap, njmax=nj)
             saved = {k: wp.clone(getattr(d, k)) for k in ("qpos", "qvel", "act", "qacc_warmstart", "time")}
-        return {"d": d, "saved": saved, "graph": None, "njmax": nj}
+            peak = wp.zeros(2, dtype=int)
+        return {"d": d, "saved": saved, "graph": None, "njmax": nj, "peak": peak}
 
     def _get(self, B: int):
         if B not in self._data:
@@ -123,8 +143,19 @@ class WarpWorld:
         self._data.pop(B, None)
 
     def _full(self, slot) -> bool:
+        """Whether any step since the batch was placed filled the contact or constraint capacity."""
+        nacon, nefc = (int(x) for x in slot["peak"].numpy())
+        return nacon >= slot["d"].naconmax or nefc >= slot["njmax"]
+
+    def _watch(self, slot):
+        wp, _ = _warp()
         d = slot["d"]
-        return int(d.nacon.numpy()[0]) >= d.naconmax or int(d.nefc.numpy().max(initial=0)) >= slot["njmax"]
+        wp.launch(_peak_kernel(), dim=d.nworld, inputs=[d.nacon, d.nefc, slot["peak"]], device=self.device)
+
+    def _physics_step(self, slot):
+        _, mjw = _warp()
+        mjw.step(self.m, slot["d"])
+        self._watch(slot)
 
     # ------------------------------------------------------------------ host <-> device
     def _place(self, slot, batch, offset=None):
@@ -150,25 +181,26 @@ class WarpWorld:
         d.mocap_quat.assign(mocap_quat.astype(np.float32))
         d.ctrl.assign(ctrl.astype(np.float32))
         mjw.forward(self.m, d)
+        slot["peak"].zero_()
+        self._watch(slot)
 
     def _step(self, slot, n: int):
-        wp, mjw = _warp()
-        d = slot["d"]
+        wp, _ = _warp()
         if n <= 0:
             return
         if self.device.is_cuda:
             if slot["graph"] is None:
-                mjw.step(self.m, d)  # compiles and loads every kernel before the capture
+                self._physics_step(slot)  # compiles and loads every kernel before the capture
                 n -= 1
                 with wp.ScopedCapture(device=self.device) as cap:
-                    mjw.step(self.m, d)
+                    self._physics_step(slot)
                 slot["graph"] = cap.graph
                 n -= 1
             for _ in range(n):
                 wp.capture_launch(slot["graph"])
         else:
             for _ in range(n):
-                mjw.step(self.m, d)
+                self._physics_step(slot)
 
     # ------------------------------------------------------------------ protocols
     def collision(self, batch, shift: float, progress=None) -> dict[str, np.ndarray]:
@@ -245,7 +277,7 @@ class WarpWorld:
             last = {"alpha": alpha, "lift": lift, "push": pushed}
             self._step(slot, nsteps)
             self.steps_simulated += B * nsteps
-            if self._full(slot):  # seen at the end of each segment (MuJoCo Warp counts a step's contacts)
+            if self._full(slot):  # at any step of the segment
                 return None
             if save:
                 for k, v in slot["saved"].items():
