@@ -7,7 +7,9 @@ One procedural box, ``GraspDataConfig().surface_points`` surface samples, FPS se
 ``ContactMatchingConfig`` (16 rolls per seed). Baseline, in the same process and on the same input:
 each seed's region scanned in full for every fingertip (a distance matrix per seed), as the
 sampler did before the KD-tree search. Both must return the same targets, rotations and
-translations; the script prints their times and the ratio.
+translations; the script prints their times and the ratio. A third arm times the accelerator form
+of the two searches (JAX brute force in float32: what the sampler runs when JAX computes on a GPU
+or TPU) on whatever device JAX has, with the share of targets equal to the KD-tree's.
 """
 
 from __future__ import annotations
@@ -56,29 +58,38 @@ def main() -> None:
     seeds = cm._fps_np(p, a.seeds, start=0)
     fast = cm._nearest_in_region
 
-    def run(search):
+    host = cm._on_accelerator
+
+    def run(search, device=False):
         cm._nearest_in_region = search
+        cm._on_accelerator = lambda: device
         try:
             t = time.perf_counter()
             out = cm._projected(spec, p, n, seeds, contact, np.random.default_rng(1))
             return time.perf_counter() - t, out
         finally:
-            cm._nearest_in_region = fast
+            cm._nearest_in_region, cm._on_accelerator = fast, host
 
-    run(fast)  # warm-up (the FK of the pre-shape compiles once)
-    times = {"KD-tree": [], "per seed": []}
+    arms = {"KD-tree": (fast, False), "per seed": (per_seed_nearest, False), "accelerator form": (fast, True)}
+    for search, device in arms.values():  # warm-up (the FK of the pre-shape and the JAX searches compile once)
+        run(search, device)
+    times = {k: [] for k in arms}
     for _ in range(a.repeats):  # rounds interleaved
-        for name, search in (("KD-tree", fast), ("per seed", per_seed_nearest)):
-            dt, out = run(search)
+        for name, (search, device) in arms.items():
+            dt, out = run(search, device)
             times[name].append(dt)
             if name == "KD-tree":
                 ref = out
-            else:
+            elif name == "per seed":
                 same = all(np.array_equal(x, y) for x, y in zip(out, ref))
-    t_fast, t_base = np.median(times["KD-tree"]), np.median(times["per seed"])
-    print(f"# projected targets — {machine()}; {a.gripper}, {a.seeds} seeds, {len(p)} surface samples, "
-          f"{contact.target_draws} rolls")
+            else:
+                equal_targets = float(np.mean(np.all(np.isclose(out[0], ref[0], atol=1e-6), axis=-1)))
+    t_fast, t_base, t_dev = (np.median(times[k]) for k in arms)
+    print(f"# projected targets — {machine()}; {a.gripper}, {a.seeds} seeds, "
+          f"{len(p)} surface samples, {contact.target_draws} rolls")
     print(f"per seed (baseline) {t_base:.2f} s   KD-tree {t_fast:.2f} s   {t_base / t_fast:.1f}x   same output: {same}")
+    print(f"accelerator form {t_dev:.2f} s   {t_base / t_dev:.1f}x the baseline   targets equal to the KD-tree's: "
+          f"{equal_targets:.1%}")
 
 
 if __name__ == "__main__":

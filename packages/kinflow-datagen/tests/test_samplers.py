@@ -160,7 +160,8 @@ def test_projected_targets_are_reachable_and_converge_more_often():
 
 def test_vectorised_target_helpers_equal_brute_force():
     """The KD-tree nearest-region-point search, the batched look-at and the blocked through-depth
-    give what one seed at a time over every point gives (queries far from their region included)."""
+    give what one seed at a time over every point gives (queries far from their region included);
+    so do the searches' accelerator forms (JAX, float32), run here on the CPU."""
     from kinflow.datagen._contact_matching import _look_at, _nearest_in_region, _through_depth
 
     rng = np.random.default_rng(3)
@@ -169,13 +170,14 @@ def test_vectorised_target_helpers_equal_brute_force():
     centres = pts[rng.choice(len(pts), 12, replace=False)]
     queries = centres[:, None] + rng.normal(size=(12, 9, 3)) * 0.03
     queries[0, :3] += 0.5  # far from the object: none of the k nearest points lies in the region
-    nn, gap = _nearest_in_region(pts, centres, queries, 0.04)
+    nn, gap = _nearest_in_region(pts, centres, queries, 0.04, device=False)
+    nn_d, gap_d = _nearest_in_region(pts, centres, queries, 0.04, device=True)
     for i in range(12):
         region = np.flatnonzero(np.linalg.norm(pts - centres[i], axis=1) < 0.04)
         for j in range(9):
             d = np.linalg.norm(pts[region] - queries[i, j], axis=1)
-            assert nn[i * 9 + j] == region[np.argmin(d)]
-            assert np.isclose(gap[i * 9 + j], d.min())
+            assert nn[i * 9 + j] == nn_d[i * 9 + j] == region[np.argmin(d)]
+            assert np.isclose(gap[i * 9 + j], d.min()) and np.isclose(gap_d[i * 9 + j], d.min(), rtol=1e-5, atol=1e-7)
 
     up = np.array([0.0, 0.0, 1.0])
     dirs = np.concatenate([rng.normal(size=(20, 3)), [[0, 0, -1.0], [0, 0, 1.0]]])
@@ -185,7 +187,9 @@ def test_vectorised_target_helpers_equal_brute_force():
     np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-9)
 
     sp, sn = pts[:70], nrm[:70]
-    depth = _through_depth(pts, nrm, sp, sn, cap=0.2, radius=0.01, block=16)
+    depth = _through_depth(pts, nrm, sp, sn, cap=0.2, radius=0.01, block=16, device=False)
+    np.testing.assert_allclose(_through_depth(pts, nrm, sp, sn, cap=0.2, radius=0.01, block=16, device=True), depth,
+                               rtol=1e-5, atol=1e-7)
     for i in range(70):
         d = pts - sp[i]
         s = -(d @ sn[i])

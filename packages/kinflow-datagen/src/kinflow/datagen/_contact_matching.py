@@ -8,6 +8,7 @@ opposing the surface, within joint limits and without penetrating the object.
 
 from __future__ import annotations
 
+import functools
 import itertools
 from typing import Literal
 
@@ -157,18 +158,30 @@ def _projected(spec, points, normals, seeds, cfg, rng):
     return points[pick] + cfg.target_offset * normals[pick], normals[pick], R[best], t[best]
 
 
-def _nearest_in_region(points, centres, queries, radius, k: int = 16):
+def _on_accelerator() -> bool:
+    """Whether JAX computes on a GPU or TPU: the host searches below then run there instead, as
+    brute force over every surface sample (the host's KD-tree and blocked NumPy are faster on a
+    CPU, and would not keep up with an accelerator's batch)."""
+    return jax.default_backend() != "cpu"
+
+
+def _nearest_in_region(points, centres, queries, radius, k: int = 16, *, device: bool | None = None):
     """For each centre i (a surface point, so its region holds at least itself) and each of its
     queries (S, Q, 3): the index of the surface point nearest to the query among those within
     ``radius`` of the centre, and its distance — exact: through a
-    KD-tree's ``k`` nearest points, and over the whole region for the queries none of whose ``k``
-    nearest points lies in it."""
+    KD-tree's ``k`` nearest points (all host cores), and over the whole region for the queries none
+    of whose ``k`` nearest points lies in it; on an accelerator (``device``, default
+    :func:`_on_accelerator`) every point against every query, in float32."""
     from scipy.spatial import cKDTree
 
+    if device if device is not None else _on_accelerator():
+        nn, gap = _nearest_in_region_jax(*(jnp.asarray(x, jnp.float32) for x in (points, centres, queries)),
+                                         float(radius))
+        return np.asarray(nn).reshape(-1), np.asarray(gap, float).reshape(-1)
     S, Q = queries.shape[:2]
     flat = queries.reshape(-1, 3)
     owner = np.repeat(np.arange(S), Q)
-    dist, idx = cKDTree(points).query(flat, k=min(k, len(points)))
+    dist, idx = cKDTree(points).query(flat, k=min(k, len(points)), workers=-1)
     dist, idx = dist.reshape(len(flat), -1), idx.reshape(len(flat), -1)
     inside = np.sum((points[idx] - centres[owner][:, None]) ** 2, axis=-1) < radius**2
     first = np.argmax(inside, axis=1)
@@ -182,10 +195,52 @@ def _nearest_in_region(points, centres, queries, radius, k: int = 16):
     return nn, gap
 
 
-def _through_depth(points, normals, sp, sn, cap, radius=0.01, block: int = 64):
+def _blocks(x, block: int):
+    """(S, …) → (ceil(S / block), block, …), the last block padded with copies of row 0."""
+    pad = (-x.shape[0]) % block
+    x = jnp.concatenate([x, jnp.broadcast_to(x[:1], (pad,) + x.shape[1:])])
+    return x.reshape((-1, block) + x.shape[1:])
+
+
+@jax.jit
+def _nearest_in_region_jax(points, centres, queries, radius):
+    """:func:`_nearest_in_region` on the accelerator: 16 centres at a time, (16, Q, M) distances."""
+    S = centres.shape[0]
+
+    def one(args):
+        c, q = args  # (b, 3), (b, Q, 3)
+        inside = jnp.sum((points[None] - c[:, None]) ** 2, -1) < radius**2  # (b, M)
+        d2 = jnp.sum((q[:, :, None] - points[None, None]) ** 2, -1)  # (b, Q, M)
+        d2 = jnp.where(inside[:, None], d2, jnp.inf)
+        j = jnp.argmin(d2, axis=-1)
+        return j, jnp.sqrt(jnp.take_along_axis(d2, j[..., None], -1)[..., 0])
+
+    nn, gap = jax.lax.map(one, (_blocks(centres, 16), _blocks(queries, 16)))
+    return nn.reshape((-1,) + nn.shape[2:])[:S], gap.reshape((-1,) + gap.shape[2:])[:S]
+
+
+@functools.partial(jax.jit, static_argnames=("block",))
+def _through_depth_jax(points, normals, sp, sn, cap, radius, block: int = 64):
+    """:func:`_through_depth` on the accelerator."""
+    S = sp.shape[0]
+
+    def one(args):
+        p, n = args  # (b, 3)
+        rel = points[:, None] - p[None]  # (M, b, 3)
+        s = -jnp.sum(rel * n[None], -1)  # along −normal
+        ok = (s > 0.005) & (jnp.sum(rel * rel, -1) - s**2 < radius**2) & (normals @ n.T < 0)
+        return jnp.minimum(jnp.min(jnp.where(ok, s, jnp.inf), axis=0), cap)
+
+    return jax.lax.map(one, (_blocks(sp, block), _blocks(sn, block))).reshape(-1)[:S]
+
+
+def _through_depth(points, normals, sp, sn, cap, radius=0.01, block: int = 64, *, device: bool | None = None):
     """(S,) distance from each seed along its −normal to the nearest surface sample within
     ``radius`` of that line whose normal faces the other way (``cap`` where none); ``block`` seeds
-    at a time against every sample."""
+    at a time against every sample (on an accelerator, ``device``: there, in float32)."""
+    if device if device is not None else _on_accelerator():
+        args = (jnp.asarray(x, jnp.float32) for x in (points, normals, sp, sn))
+        return np.asarray(_through_depth_jax(*args, float(cap), float(radius), block=block), float)
     out = np.full(len(sp), float(cap))
     sq = np.einsum("ij,ij->i", points, points)
     for i in range(0, len(sp), block):
