@@ -131,6 +131,39 @@ def test_resume_after_sigkill_gives_the_same_dataset(reference_dataset, tmp_path
     assert content(root) == content(reference_dataset)
 
 
+def test_object_units_in_groups_write_each_objects_own_file(reference_dataset, tmp_path):
+    """With several objects per work unit, the objects still missing are grouped, and each group's
+    results land in each object's own file, equal to those of the run that made them one by one."""
+    import shutil
+
+    from kinflow.core import SceneSpec
+    from kinflow.core._dataset import Layout
+    from kinflow.datagen._grasp_data import GraspDataConfig, run_units
+
+    root = tmp_path / "data"
+    shutil.copytree(reference_dataset, root)
+    lay = Layout(root)
+    settings = json.loads((root / "datagen.json").read_text())
+    cfg = GraspDataConfig(**{**settings["config"], "object_batch": 2})
+    files = sorted(p for p in lay.root.rglob("franka.npz") if p == lay.object_grasps(p.parent.name, "franka"))
+    assert len(files) >= 3, files
+
+    def arrays(f):
+        with np.load(f, allow_pickle=False) as z:
+            return {k: z[k].tolist() for k in z.files}
+
+    before = {f: (arrays(f), f.with_suffix(".json").read_text()) for f in files[:3]}
+    for f in before:
+        f.unlink()
+        f.with_suffix(".json").unlink()
+    scenes = [SceneSpec.load(p) for p in sorted(lay.scenes_dir.glob("scene_*.json"))]
+    done = []
+    run_units(root, scenes, ["franka"], cfg, base_dir=lay.scenes_dir, on_unit=lambda *a: done.append(a[:3]))
+    assert sorted(u[1] for u in done if u[0] == "object") == sorted(f.parent.name for f in before)
+    for f, (data, yields) in before.items():
+        assert arrays(f) == data and f.with_suffix(".json").read_text() == yields
+
+
 @pytest.mark.slow
 def test_ray_local_cluster_gives_the_same_dataset(reference_dataset, tmp_path):
     pytest.importorskip("ray")

@@ -195,3 +195,31 @@ def test_vectorised_target_helpers_equal_brute_force():
         s = -(d @ sn[i])
         ok = (s > 0.005) & (np.einsum("ij,ij->i", d, d) - s**2 < 0.01**2) & (nrm @ sn[i] < 0)
         assert np.isclose(depth[i], min(s[ok].min(), 0.2) if ok.any() else 0.2)
+
+
+def test_contact_matching_of_several_objects_in_one_call_is_each_objects_own():
+    """Objects batched into one optimiser call of a fixed size get the grasps they get in any other
+    call of that size, whichever objects share it and wherever they sit in it (so a resumed run
+    that groups the remaining objects differently writes the same files); a call without padding
+    matches the one-object function."""
+    from kinflow.datagen import procedural_objects
+    from kinflow.datagen._grasp_data import GraspDataConfig, sample_candidates, sample_candidates_many
+
+    spec = registry.get("dexee" if "dexee" in HANDS else HANDS[0])
+    objs = procedural_objects(3, seed=0)
+    cfg = GraspDataConfig(candidates_per_object=8, surface_points=3000,
+                          contact={"seeds": 8, "steps": 10, "max_error": 1.0, "clearance_points": 512})
+    together = sample_candidates_many(spec, objs, cfg, seeds=[0, 1, 2], pad_to=4)
+    apart = sample_candidates_many(spec, [objs[2], objs[0]], cfg, seeds=[2, 0], pad_to=4)
+    alone = sample_candidates_many(spec, [objs[1]], cfg, seeds=[1], pad_to=4)
+    for a, b in ((together[0], apart[1]), (together[2], apart[0]), (together[1], alone[0])):
+        assert len(a[0]) > 0
+        np.testing.assert_array_equal(a[0], b[0])
+        np.testing.assert_array_equal(a[1], b[1])
+    one = sample_candidates(spec, objs[1], cfg, seed=1)
+    (same,) = sample_candidates_many(spec, [objs[1]], cfg, seeds=[1], pad_to=1)
+    np.testing.assert_array_equal(one[0], same[0])
+    with pytest.raises(ValueError, match="2 objects but 1 seeds"):
+        from kinflow.datagen._contact_matching import sample_contact_matching_many
+
+        sample_contact_matching_many(spec, [(np.zeros((4, 3)), np.ones((4, 3)))] * 2, seeds=[0])

@@ -325,7 +325,8 @@ def _build_solver(spec: GripperSpec, cfg: ContactMatchingConfig):
         R, t = pose(params, R0)
         return R, t, params["q"], err, inside_depth(cp, pen_pts, pen_nrm)
 
-    return jax.jit(jax.vmap(solve, in_axes=(0, 0, 0, 0, None, None)))
+    # objects × seeds: each object's penetration samples shared by its seeds
+    return jax.jit(jax.vmap(jax.vmap(solve, in_axes=(0, 0, 0, 0, None, None))))
 
 
 def sample_contact_matching(spec: GripperSpec, points: np.ndarray, normals: np.ndarray,
@@ -339,31 +340,58 @@ def sample_contact_matching(spec: GripperSpec, points: np.ndarray, normals: np.n
         error is below ``cfg.max_error`` and with no fingertip inside the object (``max_inside``);
         and the unfiltered errors (S,) for yield statistics.
     """
+    return sample_contact_matching_many(spec, [(points, normals)], cfg, seeds=[seed])[0]
+
+
+def sample_contact_matching_many(spec: GripperSpec, clouds, cfg: ContactMatchingConfig = ContactMatchingConfig(), *,
+                                 seeds, pad_to: int | None = None) -> list[tuple]:
+    """:func:`sample_contact_matching` for several objects in one optimiser call (objects × seeds
+    under one vmap), each object with its own ``seed``; what each object gets does not depend on
+    the others in the call (each seed's optimisation is independent), only on the call's shape.
+
+    Args:
+        clouds: per object ``(points (M_i, 3), normals (M_i, 3))``, object frame.
+        seeds: one random seed per object.
+        pad_to: run the optimiser on this many objects (repeating the last), so that calls with
+            fewer objects reuse one compiled shape.
+    Returns:
+        per object, what :func:`sample_contact_matching` returns.
+    """
+    clouds, seeds = list(clouds), list(seeds)
+    if len(clouds) != len(seeds):
+        raise ValueError(f"sample_contact_matching_many: {len(clouds)} objects but {len(seeds)} seeds")
+    if not clouds:
+        return []
     ft = fingertips(spec)
     if ft.k == 0:
         raise ValueError(f"gripper '{spec.name}' has no contact candidates; contact matching needs them")
-    rng = np.random.default_rng(seed)
-    seeds = _fps_np(points, cfg.seeds, start=int(rng.integers(len(points))))
-    if len(seeds) < cfg.seeds:  # keep the solver's static batch size
-        seeds = np.resize(seeds, cfg.seeds)
-    if cfg.targets == "projected":
-        tp, tn, R0, t0 = _projected(spec, points, normals, seeds, cfg, rng)
-    else:
-        tp, tn = _targets(points, normals, seeds, ft.k, cfg, rng)
-        R0, t0 = _initial_poses(spec, points[seeds], normals[seeds], cfg.init_distance, rng)
-    pen_idx = rng.choice(len(points), size=cfg.penetration_points, replace=len(points) < cfg.penetration_points)
-    f = _solver(spec, cfg)
-    R, t, q, err, inside = f(jnp.asarray(R0, jnp.float32), jnp.asarray(t0, jnp.float32), jnp.asarray(tp, jnp.float32),
-                     jnp.asarray(tn, jnp.float32), jnp.asarray(points[pen_idx], jnp.float32),
-                     jnp.asarray(normals[pen_idx], jnp.float32))
-    R, t, q, err, inside = (np.asarray(x, dtype=float) for x in (R, t, q, err, inside))
-    T = np.tile(np.eye(4), (len(R), 1, 1))
-    T[:, :3, :3], T[:, :3, 3] = R, t
-    keep = (err < cfg.max_error) & (inside <= cfg.max_inside)
-    return T[keep], q[keep], err[keep], err
+    inputs = []
+    for (points, normals), seed in zip(clouds, seeds):
+        rng = np.random.default_rng(seed)
+        sd = _fps_np(points, cfg.seeds, start=int(rng.integers(len(points))))
+        if len(sd) < cfg.seeds:  # keep the solver's static batch size
+            sd = np.resize(sd, cfg.seeds)
+        if cfg.targets == "projected":
+            tp, tn, R0, t0 = _projected(spec, points, normals, sd, cfg, rng)
+        else:
+            tp, tn = _targets(points, normals, sd, ft.k, cfg, rng)
+            R0, t0 = _initial_poses(spec, points[sd], normals[sd], cfg.init_distance, rng)
+        pen_idx = rng.choice(len(points), size=cfg.penetration_points, replace=len(points) < cfg.penetration_points)
+        inputs.append((R0, t0, tp, tn, points[pen_idx], normals[pen_idx]))
+    rows = inputs + [inputs[-1]] * max(0, (pad_to or 0) - len(inputs))
+    stacked = [jnp.asarray(np.stack([r[i] for r in rows]), jnp.float32) for i in range(6)]
+    out = _solver(spec, cfg)(*stacked)
+    R, t, q, err, inside = (np.asarray(x, dtype=float)[: len(inputs)] for x in out)
+    results = []
+    for o in range(len(inputs)):
+        T = np.tile(np.eye(4), (cfg.seeds, 1, 1))
+        T[:, :3, :3], T[:, :3, 3] = R[o], t[o]
+        keep = (err[o] < cfg.max_error) & (inside[o] <= cfg.max_inside)
+        results.append((T[keep], q[o][keep], err[o][keep], err[o]))
+    return results
 
 
-__all__ = ["ContactMatchingConfig", "sample_contact_matching"]
+__all__ = ["ContactMatchingConfig", "sample_contact_matching", "sample_contact_matching_many"]
 
 
 def open_until_clear(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, points: np.ndarray,

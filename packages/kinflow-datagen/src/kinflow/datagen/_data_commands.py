@@ -38,6 +38,9 @@ def datagen(
     seed: int = typer.Option(0, "--seed"),
     backend: str = typer.Option("cpu", "--backend", help="cpu (MuJoCo process pool), mjx (GPU) or warp (MuJoCo Warp, GPU)"),
     workers: Optional[int] = typer.Option(None, "--workers", help="simulation processes (default: all cores)"),
+    object_batch: Optional[int] = typer.Option(
+        None, "--object-batch", min=1, help="objects whose contact matching runs in one batched call "
+        "(default: 1 when JAX computes on the CPU, 16 on a GPU)"),
     out: Path = typer.Option(..., "-o", "--out", help="dataset folder"),
     candidates: int = typer.Option(512, help="sampled grasps per object and gripper"),
     keep: int = typer.Option(1500, help="held grasps kept per scene and gripper"),
@@ -56,7 +59,7 @@ def datagen(
     from ._commands import generate as generate_scenes
     from kinflow.core._dataset import Dataset, Layout, write_manifest
     from ._errors import DatagenError
-    from ._grasp_data import GraspDataConfig, ray_map, run_units
+    from ._grasp_data import GraspDataConfig, default_object_batch, ray_map, run_units
 
     if backend not in ("cpu", "mjx", "warp"):
         raise DatagenError(f"--backend must be cpu, mjx or warp, not '{backend}'")
@@ -66,8 +69,10 @@ def datagen(
         from kinflow.eval import EvalConfig
 
         eval_overrides = EvalConfig.quick().model_dump(mode="json")
+    if object_batch is None:
+        object_batch = default_object_batch()
     cfg = GraspDataConfig(seed=seed, candidates_per_object=candidates, keep_per_scene=keep, backend=backend,
-                          workers=workers, eval=eval_overrides)
+                          workers=workers, object_batch=object_batch, eval=eval_overrides)
     lay = Layout(out)
     settings = {"grippers": {n: registry.get(n).version for n in names}, "objects": objects, "seed": seed,
                 "config": cfg.model_dump(mode="json", exclude={"workers"}), "points": points, "resolution": resolution}

@@ -72,7 +72,7 @@ def build_data(root: Path, cfg, log, console) -> dict:
     from ._capture import CloudConfig
     from ._commands import scene_seed
     from ._export import bundle_objects
-    from ._grasp_data import GraspDataConfig, run_units, unit_seed
+    from ._grasp_data import GraspDataConfig, default_object_batch, run_units, unit_seed
     from ._objects import load_objects
     from ._scenes import SceneConfig
 
@@ -81,7 +81,7 @@ def build_data(root: Path, cfg, log, console) -> dict:
     grippers = list(cfg.grippers)
     library = bundle_objects(load_objects("procedural", seed=cfg.seed), lay.scenes_dir)
     gcfg = GraspDataConfig(seed=cfg.seed, candidates_per_object=cfg.candidates, backend=cfg.backend,
-                           eval=cfg.eval_config().model_dump(mode="json"))
+                           object_batch=default_object_batch(), eval=cfg.eval_config().model_dump(mode="json"))
     scene_cfg = SceneConfig(n_objects=(1, 7), min_objects=1)
     extra_cfg = SceneConfig(n_objects=tuple(cfg.topup_objects), min_objects=1)
     cloud_cfg = CloudConfig(width=cfg.resolution, height=cfg.resolution, n_points=cfg.points)

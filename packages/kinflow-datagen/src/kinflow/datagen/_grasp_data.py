@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from kinflow.core import GraspSet, GripperSpec, ObjectSpec, SceneSpec, atomic_write_bytes, registry
 
 from ._antipodal import AntipodalConfig, sample_antipodal, surface_samples
-from ._contact_matching import ContactMatchingConfig, open_until_clear, sample_contact_matching
+from ._contact_matching import ContactMatchingConfig, open_until_clear, sample_contact_matching_many
 from kinflow.core._dataset import Layout
 from ._geometry import visual_mesh
 from ._gripper_frame import is_parallel_jaw
@@ -40,7 +40,19 @@ class GraspDataConfig(BaseModel):
     contact: ContactMatchingConfig = ContactMatchingConfig()
     backend: Literal["cpu", "mjx", "warp"] = "cpu"
     workers: int | None = Field(None, description="simulation processes (CPU backend); None = all cores")
+    object_batch: int = Field(
+        1, ge=1, description="objects per work unit: a dexterous gripper's contact matching runs for them in one "
+        "batched optimiser call of this many objects (padded), which keeps an accelerator busy; an object's grasps "
+        "depend on this size (float rounding), not on which objects share its call")
     eval: dict = Field(default_factory=dict, description="EvalConfig overrides (the judge's parameters)")
+
+
+def default_object_batch() -> int:
+    """Objects per contact-matching call: 1 where JAX computes on the CPU (a batch of one object's
+    seeds already fills it), 16 on a GPU or TPU."""
+    import jax
+
+    return 1 if jax.default_backend() == "cpu" else 16
 
 
 def unit_seed(seed: int, *parts: str) -> int:
@@ -58,25 +70,40 @@ def sample_candidates(spec: GripperSpec, obj: ObjectSpec, cfg: GraspDataConfig, 
                       base_dir: str | Path | None = None, n: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Object-frame candidate grasps from the sampler the gripper's structure calls for (at most
     ``n``, default ``cfg.candidates_per_object``)."""
+    return sample_candidates_many(spec, [obj], cfg, seeds=[seed], base_dir=base_dir, n=n)[0]
+
+
+def sample_candidates_many(spec: GripperSpec, objs: list[ObjectSpec], cfg: GraspDataConfig, *, seeds: list[int],
+                           base_dir: str | Path | None = None, n: int | None = None,
+                           pad_to: int | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
+    """:func:`sample_candidates` for several objects, each with its own seed; a dexterous gripper's
+    contact matching runs for all of them in one batched optimiser call (``pad_to`` objects, see
+    :func:`sample_contact_matching_many`)."""
     n = n or cfg.candidates_per_object
-    mesh = visual_mesh(obj, base_dir)
-    rng = np.random.default_rng(seed)
     if spec.n_dofs == 0:
-        return np.zeros((0, 4, 4)), np.zeros((0, 0))
+        return [(np.zeros((0, 4, 4)), np.zeros((0, 0))) for _ in objs]
+    meshes = [visual_mesh(obj, base_dir) for obj in objs]
+    rngs = [np.random.default_rng(seed) for seed in seeds]
     if is_parallel_jaw(spec):
-        T, q = sample_antipodal(spec, mesh, cfg.antipodal, seed=seed)
+        out = [sample_antipodal(spec, mesh, cfg.antipodal, seed=seed) for mesh, seed in zip(meshes, seeds)]
     else:
-        p, nrm = surface_samples(mesh, cfg.surface_points, rng)
-        seeds = max(1, min(cfg.contact.seeds, n))
-        T, q, _, _ = sample_contact_matching(spec, p, nrm, cfg.contact.model_copy(update={"seeds": seeds}), seed=seed)
-        if cfg.contact.clearance > 0 and len(T):
-            sub = p[rng.choice(len(p), min(cfg.contact.clearance_points, len(p)), replace=False)]
-            keep, q = open_until_clear(spec, T, q, sub, cfg.contact.clearance)
-            T = T[keep]
-    if len(T) > n:
-        idx = np.sort(rng.choice(len(T), n, replace=False))
-        T, q = T[idx], q[idx]
-    return T, q
+        clouds = [surface_samples(mesh, cfg.surface_points, rng) for mesh, rng in zip(meshes, rngs)]
+        contact = cfg.contact.model_copy(update={"seeds": max(1, min(cfg.contact.seeds, n))})
+        found = sample_contact_matching_many(spec, clouds, contact, seeds=seeds, pad_to=pad_to)
+        out = []
+        for (p, _), (T, q, _, _), rng in zip(clouds, found, rngs):
+            if cfg.contact.clearance > 0 and len(T):
+                sub = p[rng.choice(len(p), min(cfg.contact.clearance_points, len(p)), replace=False)]
+                keep, q = open_until_clear(spec, T, q, sub, cfg.contact.clearance)
+                T = T[keep]
+            out.append((T, q))
+    result = []
+    for (T, q), rng in zip(out, rngs):
+        if len(T) > n:
+            idx = np.sort(rng.choice(len(T), n, replace=False))
+            T, q = T[idx], q[idx]
+        result.append((T, q))
+    return result
 
 
 def table_clearance(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, placements: np.ndarray,
@@ -111,28 +138,42 @@ def object_unit(spec: GripperSpec, obj: ObjectSpec, cfg: GraspDataConfig, *, bas
     into the table in every one of those scenes (they could only fail the scenes' collision check)
     are dropped before the impulse test; the rest are impulse-tested up to the usual budget.
     """
+    return object_units(spec, [obj], cfg, base_dir=base_dir, placements=[placements], progress=progress)[0]
+
+
+def object_units(spec: GripperSpec, objs: list[ObjectSpec], cfg: GraspDataConfig, *, base_dir=None,
+                 placements: list[np.ndarray | None] | None = None, pad_to: int | None = None,
+                 progress: Callable[[int, int], None] | None = None) -> list[tuple[GraspSet, dict]]:
+    """:func:`object_unit` for several objects, their sampling batched in one call (``pad_to``
+    objects); each object is still seeded from (dataset seed, object, gripper) and judged alone."""
     from kinflow.eval import impulse_test
 
-    seed = unit_seed(cfg.seed, "object", obj.id, spec.name)
-    yields = {}
-    if placements is not None and cfg.table_oversample > 1:
-        T, q = sample_candidates(spec, obj, cfg, seed=seed, base_dir=base_dir,
-                                 n=cfg.candidates_per_object * cfg.table_oversample)
-        ecfg = _eval_config(cfg)
-        clear = table_clearance(spec, T, q, np.asarray(placements, np.float64), cfg) >= -(ecfg.collision_tolerance + 1e-6)
-        keep = np.flatnonzero(clear)[: cfg.candidates_per_object]
-        yields = {"sampled": len(T), "table_clear": int(clear.sum())}
-        T, q = T[keep], q[keep]
-    else:
-        T, q = sample_candidates(spec, obj, cfg, seed=seed, base_dir=base_dir)
-    cand = GraspSet(spec.name, T, q, [obj.id] * len(T), gripper_version=spec.version)
-    yields["candidates"] = len(cand)
-    if len(cand) == 0:
-        return cand, {**yields, "impulse_stable": 0}
-    res = impulse_test(obj, spec, cand, _eval_config(cfg), backend=cfg.backend, workers=cfg.workers,
-                       base_dir=base_dir, progress=progress)
-    stable = cand.subset(np.flatnonzero(res.success))
-    return stable, {**yields, "impulse_stable": len(stable)}
+    placements = placements if placements is not None else [None] * len(objs)
+    if len({p is None for p in placements}) > 1:
+        raise ValueError("object_units: give placements for every object or for none")
+    seeds = [unit_seed(cfg.seed, "object", obj.id, spec.name) for obj in objs]
+    oversample = cfg.table_oversample > 1 and bool(objs) and placements[0] is not None
+    n = cfg.candidates_per_object * (cfg.table_oversample if oversample else 1)
+    sampled = sample_candidates_many(spec, objs, cfg, seeds=seeds, base_dir=base_dir, n=n, pad_to=pad_to)
+    ecfg = _eval_config(cfg)
+    out = []
+    for obj, where, (T, q) in zip(objs, placements, sampled):
+        yields = {}
+        if oversample:
+            clear = table_clearance(spec, T, q, np.asarray(where, np.float64), cfg) >= -(ecfg.collision_tolerance + 1e-6)
+            keep = np.flatnonzero(clear)[: cfg.candidates_per_object]
+            yields = {"sampled": len(T), "table_clear": int(clear.sum())}
+            T, q = T[keep], q[keep]
+        cand = GraspSet(spec.name, T, q, [obj.id] * len(T), gripper_version=spec.version)
+        yields["candidates"] = len(cand)
+        if len(cand) == 0:
+            out.append((cand, {**yields, "impulse_stable": 0}))
+            continue
+        res = impulse_test(obj, spec, cand, ecfg, backend=cfg.backend, workers=cfg.workers,
+                           base_dir=base_dir, progress=progress)
+        stable = cand.subset(np.flatnonzero(res.success))
+        out.append((stable, {**yields, "impulse_stable": len(stable)}))
+    return out
 
 
 def to_scene(scene: SceneSpec, per_object: dict[str, GraspSet]) -> GraspSet:
@@ -192,9 +233,10 @@ def scene_unit(spec: GripperSpec, scene: SceneSpec, per_object: dict[str, GraspS
     return out, yields
 
 
-def _object_job(gripper: str, obj: ObjectSpec, cfg: GraspDataConfig, base_dir,
-                placements: np.ndarray | None = None) -> tuple[GraspSet, dict]:
-    return object_unit(registry.get(gripper), obj, cfg, base_dir=base_dir, placements=placements)
+def _object_job(gripper: str, objs: list[ObjectSpec], cfg: GraspDataConfig, base_dir,
+                placements: list[np.ndarray]) -> list[tuple[GraspSet, dict]]:
+    return object_units(registry.get(gripper), objs, cfg, base_dir=base_dir, placements=placements,
+                        pad_to=cfg.object_batch)
 
 
 def placements_of(scenes: list[SceneSpec]) -> dict[str, np.ndarray]:
@@ -241,14 +283,19 @@ def run_units(root: str | Path, scenes: list[SceneSpec], grippers: list[str], cf
         for p in s.objects:
             objects.setdefault(p.object.id, p.object)
     where = placements_of(scenes)
-    jobs = [(g, objects[oid], cfg, base_dir, where[oid]) for g in grippers for oid in sorted(objects)
-            if specs[g].n_dofs and not lay.object_grasps(oid, g).is_file()]
-    for (g, obj, *_), (gs, y) in zip(jobs, mapper(_object_job, jobs)):
-        f = lay.object_grasps(obj.id, g)
-        atomic_write_bytes(f.with_suffix(".json"), json.dumps(y, sort_keys=True).encode())
-        GraspSet(g, gs.poses, gs.dofs, gs.object_ids, gripper_version=specs[g].version).save(f)
-        if on_unit:
-            on_unit("object", obj.id, g, y)
+    jobs = []
+    for g in grippers:  # the objects still to do, cfg.object_batch per job
+        todo = [oid for oid in sorted(objects) if specs[g].n_dofs and not lay.object_grasps(oid, g).is_file()]
+        for i in range(0, len(todo), cfg.object_batch):
+            group = todo[i : i + cfg.object_batch]
+            jobs.append((g, [objects[o] for o in group], cfg, base_dir, [where[o] for o in group]))
+    for (g, objs, *_), results in zip(jobs, mapper(_object_job, jobs)):
+        for obj, (gs, y) in zip(objs, results):
+            f = lay.object_grasps(obj.id, g)
+            atomic_write_bytes(f.with_suffix(".json"), json.dumps(y, sort_keys=True).encode())
+            GraspSet(g, gs.poses, gs.dofs, gs.object_ids, gripper_version=specs[g].version).save(f)
+            if on_unit:
+                on_unit("object", obj.id, g, y)
     jobs = [(g, s, str(root), cfg, base_dir) for g in grippers for s in scenes
             if specs[g].n_dofs and not lay.grasps(s.id, g).is_file()]
     for (g, scene, *_), (gs, y) in zip(jobs, mapper(_scene_job, jobs)):
