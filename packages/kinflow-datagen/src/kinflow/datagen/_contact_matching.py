@@ -172,12 +172,12 @@ def _nearest_in_region(points, centres, queries, radius, k: int = 16, *, device:
     KD-tree's ``k`` nearest points (all host cores), and over the whole region for the queries none
     of whose ``k`` nearest points lies in it; on an accelerator (``device``, default
     :func:`_on_accelerator`) every point against every query, in float32."""
-    from scipy.spatial import cKDTree
-
     if device if device is not None else _on_accelerator():
         nn, gap = _nearest_in_region_jax(*(jnp.asarray(x, jnp.float32) for x in (points, centres, queries)),
                                          float(radius))
         return np.asarray(nn).reshape(-1), np.asarray(gap, float).reshape(-1)
+    from scipy.spatial import cKDTree
+
     S, Q = queries.shape[:2]
     flat = queries.reshape(-1, 3)
     owner = np.repeat(np.arange(S), Q)

@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from kinflow.core import GraspSet, GripperSpec, ObjectSpec, SceneSpec, atomic_write_bytes, registry
 
 from ._antipodal import AntipodalConfig, sample_antipodal, surface_samples
-from ._contact_matching import ContactMatchingConfig, open_until_clear, sample_contact_matching_many
+from ._contact_matching import ContactMatchingConfig, _on_accelerator, open_until_clear, sample_contact_matching_many
 from kinflow.core._dataset import Layout
 from ._geometry import visual_mesh
 from ._gripper_frame import is_parallel_jaw
@@ -50,9 +50,7 @@ class GraspDataConfig(BaseModel):
 def default_object_batch() -> int:
     """Objects per contact-matching call: 1 where JAX computes on the CPU (a batch of one object's
     seeds already fills it), 16 on a GPU or TPU."""
-    import jax
-
-    return 1 if jax.default_backend() == "cpu" else 16
+    return 16 if _on_accelerator() else 1
 
 
 def unit_seed(seed: int, *parts: str) -> int:

@@ -277,13 +277,15 @@ class WarpWorld:
             last = {"alpha": alpha, "lift": lift, "push": pushed}
             self._step(slot, nsteps)
             self.steps_simulated += B * nsteps
-            if self._full(slot):  # at any step of the segment
-                return None
             if save:
                 for k, v in slot["saved"].items():
                     wp.copy(v, getattr(d, k))
             if check < 0:
                 continue
+            # the device's peak covers every step since the placement, so reading it at the checks
+            # (not after each short pulse segment) keeps the GPU's queue full between them
+            if self._full(slot):
+                return None
             _, _, nc = _per_world(d, owner, b.target)
             qpos, qvel = d.qpos.numpy(), d.qvel.numpy()
             bad = (~np.isfinite(qpos).all(1) | ~np.isfinite(qvel).all(1)
@@ -298,6 +300,8 @@ class WarpWorld:
             out["object_z"][on, check] = z[on]
             if early_exit:
                 live &= ~(bad | (nc == 0))
+        if self._full(slot):  # steps after the last check, if any
+            return None
         return out
 
     def _chunks(self, batch, fn):
