@@ -67,8 +67,21 @@ def test_dataset_layout_info_and_reader(reference_dataset, capsys):
     assert y["held"] == int((gs.labels == 1).sum())
     assert y["candidates"] >= y["impulse_stable"] >= 0 and y["transferred"] >= y["collision_free"] >= y["lift_tested"] >= y["held"]
     assert y["sampled"] >= y["table_clear"] >= y["candidates"] > 0  # table-aware selection ran
+    # every stage's reasons account for each grasp it judged
+    r = y["reasons"]
+    assert sum(r["table"].values()) == y["sampled"] - y["table_clear"]
+    assert sum(r["impulse"].values()) == y["candidates"] and r["impulse"].get("held", 0) == y["impulse_stable"]
+    if y["transferred"]:
+        plain = {k: v for k, v in r["collision"].items() if "/" not in k}
+        assert sum(plain.values()) == y["transferred"] and plain.get("collision_free", 0) == y["collision_free"]
+        split = {k: v for k, v in r["collision"].items() if "/" in k}
+        assert sum(split.values()) == y["transferred"] - y["collision_free"]
+    if y["lift_tested"]:
+        assert sum(r["lift"].values()) == y["lift_tested"]
     info = ds.info()
     assert info["scenes"] == 2 and "franka" in info["grippers"]
+    total = info["grippers"]["franka"]
+    assert sum(total["reasons"]["impulse"].values()) == total["candidates"]
     assert ds.cloud(sid).points.shape == (2000, 3)
     if ds.units(split=None):
         batch = next(ds.batches(units_per_gripper=1, grasps_per_scene=4, split=None))
@@ -78,7 +91,7 @@ def test_dataset_layout_info_and_reader(reference_dataset, capsys):
         third = list(ds.batches(units_per_gripper=1, grasps_per_scene=4, split=None, stop=4))[3]
         np.testing.assert_array_equal(again["grippers"]["franka"]["poses"], third["grippers"]["franka"]["poses"])
     p = kinflow("data", "info", str(reference_dataset))
-    assert "franka" in p.stdout
+    assert "franka" in p.stdout and "top reasons" in p.stdout
 
 
 def test_verify_names_corrupt_and_truncated_files(reference_dataset, tmp_path):

@@ -10,7 +10,7 @@ from kinflow.eval import EvalConfig, agreement, collision_check, impulse_test, l
 
 pytest.importorskip("mujoco_warp", reason="the warp backend needs kinflow-eval[warp] (MuJoCo Warp)")
 
-LIFT = EvalConfig(close_steps=100, lift_steps=100, lift_check_every=50, lift_height=0.02)
+LIFT = EvalConfig(close_steps=200, lift_steps=100, lift_check_every=50, lift_height=0.02)
 
 
 def test_warp_gives_the_cpu_verdicts_in_every_protocol(helpers):
@@ -105,7 +105,7 @@ def test_warp_capacity_check_sees_a_fill_between_two_reads(helpers):
         world._place(slot, batch)
         counts = [int(d.nacon.numpy()[0])]
         ctrl = np.zeros((1, model.nu), np.float32)
-        for n, target in ((150, batch.ctrl_closed), (300, batch.ctrl_grasp[0])):
+        for n, target in ((300, batch.ctrl_closed), (600, batch.ctrl_grasp[0])):
             ctrl[0, job.actuator_ids] = target
             d.ctrl.assign(ctrl)
             for k in [1] * n if stepwise else [n]:

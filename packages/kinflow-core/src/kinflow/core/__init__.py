@@ -8,6 +8,8 @@ from ._dataset import CloudArrays, Dataset, DatasetError, Layout, load_cloud, sp
 from ._errors import GripperSpecError, KinflowError, PluginWarning, RegistryError
 from ._gripper_spec import (
     ActuatorSpec,
+    ContactParams,
+    JointParams,
     ContactCandidate,
     Coupling,
     DofSpec,
@@ -68,6 +70,8 @@ __all__ = [
     "TableSpec",
     "atomic_write_bytes",
     "ActuatorSpec",
+    "ContactParams",
+    "JointParams",
     "ContactCandidate",
     "Coupling",
     "DofSpec",

@@ -256,6 +256,12 @@ class Dataset:
             for k, v in y.items():
                 if isinstance(v, (int, float)):
                     per[g][k] += v
+                elif k == "reasons" and isinstance(v, dict):
+                    dst = per[g].setdefault("reasons", {})
+                    for stage, counts in v.items():
+                        for r, n in (counts or {}).items():
+                            dst.setdefault(stage, {})
+                            dst[stage][r] = dst[stage].get(r, 0) + int(n)
         splits = defaultdict(int)
         for e in self._scenes.values():
             splits[e["split"]] += 1

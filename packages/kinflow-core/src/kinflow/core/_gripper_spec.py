@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import fnmatch
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -90,7 +91,7 @@ class ActuatorSpec(_Model):
     joints: dict[str, float]
     kp: Pos
     kv: float = Field(0.0, ge=0)
-    force_limit: Pos
+    force_limit: Pos | None = Field(..., description="N or N m; null: unlimited")
 
 
 class GraspMotion(_Model):
@@ -102,16 +103,60 @@ class GraspMotion(_Model):
     close_steps: int = Field(ge=0)
 
 
+class ContactParams(_Model):
+    """MuJoCo contact parameters of a class of gripper geoms; a field left out keeps the default."""
+
+    friction: tuple[float, float, float] | None = None
+    condim: Literal[1, 3, 4, 6] | None = None
+    solref: tuple[float, float] | None = None
+    solimp: tuple[float, float, float] | None = None
+
+
+class JointParams(_Model):
+    """Passive physics of one joint (or of every joint a pattern matches); left out: the default."""
+
+    damping: float | None = Field(None, ge=0)
+    armature: float | None = Field(None, ge=0)
+    frictionloss: float | None = Field(None, ge=0)
+
+
 class SimParams(_Model):
-    """Simulation parameters shared by all DoFs unless an actuator overrides them."""
+    """Simulation parameters: defaults for every joint, actuator and collision geom, with per-joint
+    (``joints``) and per-link (``links``) overrides keyed by name or ``fnmatch`` pattern (the last
+    matching entry wins field by field)."""
 
     kp: Pos = 10.0
     kv: float = Field(0.0, ge=0)
-    force_limit: Pos = 10.0
+    force_limit: Pos | None = Field(10.0, description="N or N m; null: unlimited")
     friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
+    condim: Literal[1, 3, 4, 6] = 3
+    solref: tuple[float, float] = (0.02, 1.0)
+    solimp: tuple[float, float, float] = (0.9, 0.95, 0.001)
     joint_damping: float = Field(0.1, ge=0)
     armature: float = Field(0.001, ge=0)
+    frictionloss: float = Field(0.0, ge=0)
     density: Pos = 1000.0
+    joints: dict[str, JointParams] = {}
+    links: dict[str, ContactParams] = {}
+    independent: list[str] = Field(
+        [], description="mimic joints simulated free, each driven by its own actuator: the mimic is kinematics "
+                        "(the DoF vector and FK), not a constraint (e.g. two fingers with a motor each)")
+
+    def joint(self, name: str) -> tuple[float, float, float]:
+        """(damping, armature, frictionloss) of joint ``name``."""
+        out = {"damping": self.joint_damping, "armature": self.armature, "frictionloss": self.frictionloss}
+        for pattern, p in self.joints.items():
+            if fnmatch.fnmatchcase(name, pattern):
+                out.update({k: v for k, v in p.model_dump().items() if v is not None})
+        return out["damping"], out["armature"], out["frictionloss"]
+
+    def contact(self, link: str) -> ContactParams:
+        """The contact parameters of the collision geoms of ``link``, every field resolved."""
+        out = {"friction": self.friction, "condim": self.condim, "solref": self.solref, "solimp": self.solimp}
+        for pattern, p in self.links.items():
+            if fnmatch.fnmatchcase(link, pattern):
+                out.update({k: v for k, v in p.model_dump().items() if v is not None})
+        return ContactParams(**out)
 
 
 class ReferencePoint(_Model):
@@ -342,6 +387,19 @@ class GripperSpec(_Model):
             undriven = sorted(dof_set - driven)
             if undriven:
                 raise self._err("actuators", f"DoFs without an actuator: {undriven}")
+        coupled = {c.joint for c in self.couplings}
+        for pattern in self.sim.joints:
+            if not any(fnmatch.fnmatchcase(n, pattern) for n in moving):
+                raise self._err(f"sim.joints.{pattern}", "matches no moving joint")
+        for pattern in self.sim.links:
+            if not any(fnmatch.fnmatchcase(n, pattern) for n in links):
+                raise self._err(f"sim.links.{pattern}", "matches no link")
+        driven_joints = {jn for a in (self.actuators or []) for jn in a.joints}
+        for i, jn in enumerate(self.sim.independent):
+            if jn not in coupled:
+                raise self._err(f"sim.independent[{i}]", f"'{jn}' is not a mimic joint (mimic joints: {sorted(coupled)})")
+            if jn not in driven_joints:
+                raise self._err(f"sim.independent[{i}]", f"'{jn}' is simulated free but no actuator drives it")
         if self.reference is not None:
             for i, p in enumerate(self.reference.points):
                 if p.link not in links:

@@ -98,7 +98,7 @@ class ObjectSpec(_Model):
     scale: float = Field(1.0, gt=0)
     mass: float | None = Field(None, gt=0)
     density: float | None = Field(None, gt=0)
-    friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
+    friction: tuple[float, float, float] = (1.0, 0.3, 0.1)  # sliding, torsional, rolling (the reference's objects)
 
     @model_validator(mode="after")
     def _geometry(self):
@@ -114,7 +114,7 @@ class TableSpec(_Model):
 
     half_extents: tuple[float, float, float] = (0.4, 0.4, 0.02)
     height: float = 0.0
-    friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
+    friction: tuple[float, float, float] = (1.0, 0.1, 0.1)  # the reference's lift-world table
 
 
 class PlacedObject(_Model):

@@ -87,7 +87,7 @@ def grippers_show(name: str) -> None:
     for col in ("name", "joints", "kp", "kv", "force limit"):
         t.add_column(col)
     for a in spec.resolved_actuators():
-        t.add_row(a.name, " + ".join(f"{c:g}·{j}" for j, c in a.joints.items()), f"{a.kp:g}", f"{a.kv:g}", f"{a.force_limit:g}")
+        t.add_row(a.name, " + ".join(f"{c:g}·{j}" for j, c in a.joints.items()), f"{a.kp:g}", f"{a.kv:g}", "unlimited" if a.force_limit is None else f"{a.force_limit:g}")
     console.print(t)
     if spec.contacts:
         t = Table(title=f"contact candidates ({len(spec.contacts)})")

@@ -19,6 +19,10 @@ class AntipodalConfig(BaseModel):
     friction: float = Field(0.5, gt=0, description="friction coefficient of the cone test")
     width_margin: float = Field(0.01, ge=0, description="jaw opening beyond the object width (m)")
     min_width: float = Field(0.002, ge=0)
+    clearance: float | None = Field(
+        0.0, description="keep only grasps whose collision primitives stay this far (m) off the object's surface "
+        "samples at their pre-grasp, before the per-object budget is drawn (kinflow; the reference keeps every "
+        "grasp and lets the judge reject those that penetrate); None: keep all")
 
 
 def surface_samples(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

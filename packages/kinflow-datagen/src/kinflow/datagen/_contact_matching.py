@@ -410,24 +410,39 @@ def open_until_clear(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray
     T = np.asarray(T_obj_base, np.float32)
     q_grasp = np.asarray(dofs, np.float32)
     q_open = np.asarray(spec.q_open, np.float32)
-    P = jnp.asarray(points, jnp.float32)
-    fn = _clearance_fn(spec)
     chosen = np.full(n, -1)
     out = np.asarray(dofs, np.float64).copy()
     for k in range(steps + 1):
         rem = np.flatnonzero(chosen < 0)  # only the grasps not yet clear are checked again
         if len(rem) == 0:
             break
-        size = max(16, 1 << (len(rem) - 1).bit_length())  # power-of-two batches from 16: few compiled sizes
-        pad = rem[np.minimum(np.arange(size), len(rem) - 1)]
         s = k / steps
-        q = (1 - s) * q_grasp[pad] + s * q_open
-        d = np.asarray(fn(jnp.asarray(T[pad]), jnp.asarray(q), P))[: len(rem)]
-        new = d >= clearance
-        out[rem[new]] = q[: len(rem)][new]
+        q = (1 - s) * q_grasp[rem] + s * q_open
+        new = clearances(spec, T[rem], q, points) >= clearance
+        out[rem[new]] = q[new]
         chosen[rem[new]] = k
     keep = np.flatnonzero(chosen >= 0)
     return keep, out[keep]
+
+
+def clearances(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, points: np.ndarray,
+               block: int = 1024) -> np.ndarray:
+    """(N,) smallest signed distance (m) of each grasp's collision primitives to ``points`` (M, 3),
+    in power-of-two batches (few compiled sizes); +inf for a gripper without collision geometry."""
+    n = len(T_obj_base)
+    if n == 0 or collision_model(spec).n == 0:
+        return np.full(n, np.inf)
+    fn = _clearance_fn(spec)
+    P = jnp.asarray(points, jnp.float32)
+    T = np.asarray(T_obj_base, np.float32)
+    q = np.asarray(dofs, np.float32)
+    out = np.empty(n)
+    for a in range(0, n, block):
+        idx = np.arange(a, min(a + block, n))
+        size = max(16, 1 << (len(idx) - 1).bit_length())
+        pad = idx[np.minimum(np.arange(size), len(idx) - 1)]
+        out[idx] = np.asarray(fn(jnp.asarray(T[pad]), jnp.asarray(q[pad]), P))[: len(idx)]
+    return out
 
 
 def _clearance_fn(spec: GripperSpec):

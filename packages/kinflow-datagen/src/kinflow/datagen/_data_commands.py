@@ -110,7 +110,11 @@ def datagen(
             count[stage] += 1
             elapsed = time.perf_counter() - (t0[stage] or time.perf_counter())
             log.log_metrics(count["object"] + count["scene"], stage=stage, gripper=g, unit=name,
-                            units_per_s=count[stage] / max(elapsed, 1e-9), **y)
+                            units_per_s=count[stage] / max(elapsed, 1e-9),
+                            **{k: v for k, v in y.items() if isinstance(v, (int, float))})
+            if y.get("reasons"):
+                log.event("reasons", f"{stage} unit {name} / {g}", stage=stage, gripper=g, unit=name,
+                          reasons=y["reasons"])
             bar.advance(t_obj if stage == "object" else t_scene)
 
         run_units(out, scene_list, names, cfg, base_dir=lay.scenes_dir, on_unit=on_unit, map_fn=mapper)
@@ -133,6 +137,41 @@ def _print_info(info: dict) -> None:
     for g, y in info["grippers"].items():
         t.add_row(g, str(y.get("scenes", 0)), *(str(int(y.get(s, 0))) for s in stages))
     console.print(t)
+    print_losses(info)
+
+
+# the judge stage whose reasons explain each yield step, and the step's survivors
+_LOSS_STAGES = (("table", "table_clear", "pre-grasp clear of the table"), ("impulse", "impulse_stable", "impulse test"),
+                ("collision", "collision_free", "collision check in clutter"), ("lift", "held", "lift test"))
+
+
+def print_losses(info: dict, k: int = 3) -> None:
+    """Per gripper and stage, the top failure reasons; a warning for a stage no grasp survived."""
+    from rich.table import Table
+
+    from kinflow.core.cli import console
+    from kinflow.eval import reason_hint, top_reasons
+
+    t = Table(title="where grasps were lost (top reasons per stage)")
+    for col in ("gripper", "stage", "lost", "top reasons"):
+        t.add_column(col)
+    warnings = []
+    for g, y in info["grippers"].items():
+        reasons = y.get("reasons", {})
+        for stage, survivors, label in _LOSS_STAGES:
+            top = top_reasons(reasons.get(stage, {}), k)
+            lost = sum(n for _, n in top_reasons(reasons.get(stage, {}), 1000))
+            if not top:
+                continue
+            t.add_row(g, label, str(lost), ", ".join(f"{r} {n}" for r, n in top))
+            if int(y.get(survivors, 0)) == 0:
+                hint = reason_hint(top[0][0])
+                warnings.append(f"[yellow]warning[/]: {g}: no grasp survived the {label}; mostly {top[0][0]} "
+                                f"({top[0][1]})" + (f": {hint}" if hint else ""))
+    if t.row_count:
+        console.print(t)
+    for w in warnings:
+        console.print(w)
 
 
 @data_app.command("info")

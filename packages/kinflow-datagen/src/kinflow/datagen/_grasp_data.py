@@ -17,7 +17,13 @@ from pydantic import BaseModel, ConfigDict, Field
 from kinflow.core import GraspSet, GripperSpec, ObjectSpec, SceneSpec, atomic_write_bytes, registry
 
 from ._antipodal import AntipodalConfig, sample_antipodal, surface_samples
-from ._contact_matching import ContactMatchingConfig, _on_accelerator, open_until_clear, sample_contact_matching_many
+from ._contact_matching import (
+    ContactMatchingConfig,
+    _on_accelerator,
+    clearances,
+    open_until_clear,
+    sample_contact_matching_many,
+)
 from kinflow.core._dataset import Layout
 from ._geometry import visual_mesh
 from ._gripper_frame import is_parallel_jaw
@@ -83,7 +89,14 @@ def sample_candidates_many(spec: GripperSpec, objs: list[ObjectSpec], cfg: Grasp
     meshes = [visual_mesh(obj, base_dir) for obj in objs]
     rngs = [np.random.default_rng(seed) for seed in seeds]
     if is_parallel_jaw(spec):
-        out = [sample_antipodal(spec, mesh, cfg.antipodal, seed=seed) for mesh, seed in zip(meshes, seeds)]
+        out = []
+        for mesh, seed, rng in zip(meshes, seeds, rngs):
+            T, q = sample_antipodal(spec, mesh, cfg.antipodal, seed=seed)
+            if cfg.antipodal.clearance is not None and len(T):
+                p, _ = surface_samples(mesh, cfg.contact.clearance_points, rng)
+                ok = _first_clear(spec, T, q, p, cfg.antipodal.clearance, n, rng)
+                T, q = T[ok], q[ok]
+            out.append((T, q))
     else:
         clouds = [surface_samples(mesh, cfg.surface_points, rng) for mesh, rng in zip(meshes, rngs)]
         contact = cfg.contact.model_copy(update={"seeds": max(1, min(cfg.contact.seeds, n))})
@@ -102,6 +115,19 @@ def sample_candidates_many(spec: GripperSpec, objs: list[ObjectSpec], cfg: Grasp
             T, q = T[idx], q[idx]
         result.append((T, q))
     return result
+
+
+def _first_clear(spec, T, q, points, clearance: float, need: int, rng, block: int = 1024) -> np.ndarray:
+    """Sorted indices of up to ``need`` grasps clear of ``points`` by ``clearance``, checked in a
+    random order block by block until enough are found (the rest are never checked)."""
+    order = rng.permutation(len(T))
+    found = []
+    for a in range(0, len(order), block):
+        idx = order[a : a + block]
+        found.append(idx[clearances(spec, T[idx], q[idx], points) >= clearance])
+        if sum(len(f) for f in found) >= need:
+            break
+    return np.sort(np.concatenate(found)[:need]) if found else np.zeros(0, int)
 
 
 def table_clearance(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, placements: np.ndarray,
@@ -160,16 +186,19 @@ def object_units(spec: GripperSpec, objs: list[ObjectSpec], cfg: GraspDataConfig
         if oversample:
             clear = table_clearance(spec, T, q, np.asarray(where, np.float64), cfg) >= -(ecfg.collision_tolerance + 1e-6)
             keep = np.flatnonzero(clear)[: cfg.candidates_per_object]
-            yields = {"sampled": len(T), "table_clear": int(clear.sum())}
+            yields = {"sampled": len(T), "table_clear": int(clear.sum()),
+                      "reasons": {"table": {"pregrasp_in_table": int(len(T) - clear.sum())}}}
             T, q = T[keep], q[keep]
         cand = GraspSet(spec.name, T, q, [obj.id] * len(T), gripper_version=spec.version)
         yields["candidates"] = len(cand)
+        yields.setdefault("reasons", {})
         if len(cand) == 0:
             out.append((cand, {**yields, "impulse_stable": 0}))
             continue
         res = impulse_test(obj, spec, cand, ecfg, backend=cfg.backend, workers=cfg.workers,
                            base_dir=base_dir, progress=progress)
         stable = cand.subset(np.flatnonzero(res.success))
+        yields["reasons"]["impulse"] = res.counts()
         out.append((stable, {**yields, "impulse_stable": len(stable)}))
     return out
 
@@ -203,10 +232,11 @@ def scene_unit(spec: GripperSpec, scene: SceneSpec, per_object: dict[str, GraspS
     placed = to_scene(scene, per_object)
     if not placed.gripper:
         placed = GraspSet(spec.name, np.zeros((0, 4, 4)), np.zeros((0, spec.n_dofs)), scene_id=scene.id)
-    yields = {"transferred": len(placed)}
+    yields = {"transferred": len(placed), "reasons": {}}
     if len(placed):
         col = collision_check(scene, spec, placed, ecfg, backend=cfg.backend, workers=cfg.workers, base_dir=base_dir)
         free = placed.subset(np.flatnonzero(col.success))
+        yields["reasons"]["collision"] = _collision_reasons(col)
     else:
         free = placed
     yields["collision_free"] = len(free)
@@ -217,6 +247,7 @@ def scene_unit(spec: GripperSpec, scene: SceneSpec, per_object: dict[str, GraspS
         res = lift_test(scene, spec, free, ecfg, backend=cfg.backend, workers=cfg.workers, base_dir=base_dir,
                         progress=progress)
         labels = res.success.astype(np.int8)
+        yields["reasons"]["lift"] = res.counts()
     else:
         labels = np.zeros(0, np.int8)
     held = np.flatnonzero(labels == 1)
@@ -229,6 +260,31 @@ def scene_unit(spec: GripperSpec, scene: SceneSpec, per_object: dict[str, GraspS
                    scene_id=scene.id)
     yields["held"] = int(len(held))
     return out, yields
+
+
+_KINDS = {0: "target", 1: "other_object", 2: "table"}
+
+
+def _collision_reasons(col) -> dict[str, int]:
+    """Collision-check outcomes, each collision also split by what the gripper hit first
+    (``collision_at_pregrasp/table``, ``.../other_object``, ``.../target``)."""
+    out = col.counts()
+    kind = col.info.get("collision_kind")
+    if kind is not None:
+        for i in np.flatnonzero(~col.success):
+            hit = next((k for k in kind[i] if k >= 0), -1)
+            key = f"{col.vocabulary[col.reason_ids[i]]}/{_KINDS.get(int(hit), 'unknown')}"
+            out[key] = out.get(key, 0) + 1
+    return out
+
+
+def merge_reasons(into: dict, more: dict) -> dict:
+    """Add stage -> reason -> count mappings (in place; returns ``into``)."""
+    for stage, counts in (more or {}).items():
+        dst = into.setdefault(stage, {})
+        for r, n in counts.items():
+            dst[r] = dst.get(r, 0) + int(n)
+    return into
 
 
 def _object_job(gripper: str, objs: list[ObjectSpec], cfg: GraspDataConfig, base_dir,
@@ -299,10 +355,13 @@ def run_units(root: str | Path, scenes: list[SceneSpec], grippers: list[str], cf
     for (g, scene, *_), (gs, y) in zip(jobs, mapper(_scene_job, jobs)):
         for key in ("sampled", "table_clear", "candidates", "impulse_stable"):
             y[key] = 0
-            for p in scene.objects:
-                f = lay.object_grasps(p.object.id, g).with_suffix(".json")
-                if f.is_file():
-                    y[key] += int(json.loads(f.read_text()).get(key, 0))
+        for p in scene.objects:
+            f = lay.object_grasps(p.object.id, g).with_suffix(".json")
+            if f.is_file():
+                oy = json.loads(f.read_text())
+                for key in ("sampled", "table_clear", "candidates", "impulse_stable"):
+                    y[key] += int(oy.get(key, 0))
+                merge_reasons(y.setdefault("reasons", {}), oy.get("reasons", {}))
         atomic_write_bytes(lay.yields(scene.id, g), json.dumps(y, sort_keys=True).encode())
         gs.save(lay.grasps(scene.id, g))  # written last: its presence marks the unit done
         if on_unit:

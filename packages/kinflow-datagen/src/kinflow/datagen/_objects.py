@@ -47,7 +47,7 @@ def hull_files(obj_id: str, hulls: Sequence[trimesh.Trimesh], out_dir: str | Pat
 def mesh_object(path: str | Path, *, id: str | None = None, scale: float = 1.0, mass: float | None = None,
                 density: float = DEFAULT_DENSITY, hulls: Sequence[trimesh.Trimesh] | None = None,
                 coacd: CoacdConfig = CoacdConfig(), source: str = "mesh", require_watertight: bool = True,
-                friction: tuple[float, float, float] = (1.0, 0.005, 0.0001), cache_dir: str | Path | None = None) -> ObjectSpec:
+                friction: tuple[float, float, float] = (1.0, 0.3, 0.1), cache_dir: str | Path | None = None) -> ObjectSpec:
     """An object from one mesh file: checks, convex pieces (CoACD unless ``hulls`` are given) and mass.
 
     Args:

@@ -24,6 +24,9 @@ _EXPORTS = {
     "impulse_test": "_protocols",
     "lift_test": "_protocols",
     "gpu_backend": "_protocols",
+    "reason_family": "_hints",
+    "reason_hint": "_hints",
+    "top_reasons": "_hints",
     "Rate": "_metrics",
     "collision_rate": "_metrics",
     "gripper_cell": "_metrics",
@@ -64,6 +67,7 @@ def __dir__():
 
 if TYPE_CHECKING:
     from ._config import EvalConfig
+    from ._hints import reason_family, reason_hint, top_reasons
     from ._metrics import Rate, collision_rate, gripper_cell, njd, njd_of, success_rate, table_markdown
     from ._mjcf import GripperHandle, SimOptions, gripper_elements, gripper_model, model_xml
     from ._protocols import collision_check, evaluate, impulse_test, lift_test

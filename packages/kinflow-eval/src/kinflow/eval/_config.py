@@ -51,7 +51,14 @@ class EvalConfig(BaseModel):
     # -- simulator
     timestep: float = Field(0.001, gt=0)
     impratio: float = Field(3.0, gt=0)
-    noslip_iterations: int = Field(3, ge=0, description="CPU and MuJoCo Warp: MJX has no noslip solver and uses 0")
+    noslip_iterations: int = Field(3, ge=0, description="lift world; CPU and MuJoCo Warp: MJX has no noslip solver and uses 0")
+    impulse_noslip_iterations: int = Field(2, ge=0, description="zero-gravity world (the reference's 2)")
+    tolerance: float = Field(1e-10, gt=0, description="lift world: solver and noslip tolerance")
+    impulse_tolerance: float = Field(1e-8, gt=0, description="zero-gravity world: solver and noslip tolerance")
+    object_condim: Literal[1, 3, 4, 6] = Field(4, description="object geoms: 4 adds torsional friction")
+    object_solref: tuple[float, float] = Field((0.001, 1.0), description="object geoms: stiff contacts")
+    object_solimp: tuple[float, float, float] = (0.998, 0.998, 0.001)
+    object_damping: float = Field(1e-4, ge=0, description="damping of each object's free joint")
     iterations: int = Field(100, ge=1, description="constraint-solver iterations (MuJoCo's default)")
     ls_iterations: int = Field(50, ge=1, description="line-search iterations (MuJoCo's default)")
     mjx_iterations: int | None = Field(

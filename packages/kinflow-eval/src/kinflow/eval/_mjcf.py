@@ -36,6 +36,16 @@ class SimOptions:
     ls_iterations: int = 50
     gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
     weld_solref: tuple[float, float] = (0.01, 1.0)
+    tolerance: float = 1e-8
+    noslip_tolerance: float = 1e-6
+    # objects (the reference's object class): torsional friction, stiff contacts, a damped free joint
+    object_condim: int = 4
+    object_solref: tuple[float, float] = (0.001, 1.0)
+    object_solimp: tuple[float, float, float] = (0.998, 0.998, 0.001)
+    object_damping: float = 1e-4
+    # weight of the object's solref / solimp when MuJoCo mixes a contact pair's: the object's stiff
+    # contact is the pair's (friction still takes the larger of the two geoms')
+    object_solmix: float = 1000.0
 
 
 def _fmt(v) -> str:
@@ -57,7 +67,11 @@ def _add_geom(body: ET.Element, prim, spec: GripperSpec, k: int) -> None:
     else:
         g.set("size", _fmt(prim.size))
     _pose_attrs(g, prim.T_link_geom)
-    g.set("friction", _fmt(spec.sim.friction))
+    c = spec.sim.contact(prim.link)
+    g.set("friction", _fmt(c.friction))
+    g.set("condim", str(c.condim))
+    g.set("solref", _fmt(c.solref))
+    g.set("solimp", _fmt(c.solimp))
     g.set("contype", str(GRIPPER_CONTYPE))
     g.set("conaffinity", str(GRIPPER_CONAFFINITY))
     g.set("density", f"{spec.sim.density:g}")
@@ -112,15 +126,21 @@ def gripper_elements(spec: GripperSpec) -> dict[str, list[ET.Element]]:
         if j.type != "continuous":
             jt.set("range", _fmt([j.lower, j.upper]))
             jt.set("limited", "true")
-        jt.set("damping", f"{spec.sim.joint_damping:g}")
-        jt.set("armature", f"{spec.sim.armature:g}")
+        damping, armature, frictionloss = spec.sim.joint(j.name)
+        jt.set("damping", f"{damping:g}")
+        jt.set("armature", f"{armature:g}")
+        if frictionloss > 0:
+            jt.set("frictionloss", f"{frictionloss:g}")
         if spec.tree.inertials.get(j.child) is None and not any(p.link == j.child for p in spec.primitives):
             ET.SubElement(body, "inertial", mass="0.001", pos="0 0 0", diaginertia="1e-7 1e-7 1e-7")
     equality = [
         ET.Element("weld", name=f"{PREFIX}weld", body1=MOCAP, body2=f"{PREFIX}{spec.base_link}",
                    solref=_fmt(SimOptions().weld_solref))
     ]
+    free = set(spec.sim.independent)
     for c in spec.couplings:
+        if c.joint in free:  # kinematics only: its own actuator drives it in simulation
+            continue
         equality.append(
             ET.Element("joint", name=f"{PREFIX}mimic/{c.joint}", joint1=f"{PREFIX}{c.joint}",
                        joint2=f"{PREFIX}{c.leader}", polycoef=_fmt([c.offset, c.multiplier, 0, 0, 0]),
@@ -131,8 +151,10 @@ def gripper_elements(spec: GripperSpec) -> dict[str, list[ET.Element]]:
         lo = sum(min(c * tree.joint(jn).lower, c * tree.joint(jn).upper) for jn, c in a.joints.items())
         hi = sum(max(c * tree.joint(jn).lower, c * tree.joint(jn).upper) for jn, c in a.joints.items())
         act = ET.Element("position", name=f"{PREFIX}act/{a.name}", kp=f"{a.kp:g}",
-                         forcerange=_fmt([-a.force_limit, a.force_limit]), forcelimited="true",
                          ctrlrange=_fmt([lo, hi]), ctrllimited="true")
+        if a.force_limit is not None:
+            act.set("forcerange", _fmt([-a.force_limit, a.force_limit]))
+            act.set("forcelimited", "true")
         if a.kv > 0:
             act.set("kv", f"{a.kv:g}")
         if len(a.joints) == 1 and next(iter(a.joints.values())) == 1.0:
@@ -156,7 +178,8 @@ def model_xml(spec: GripperSpec | None, *, options: SimOptions = SimOptions(),
     ET.SubElement(root, "option", timestep=f"{options.timestep:g}", integrator=options.integrator,
                   cone=options.cone, impratio=f"{options.impratio:g}",
                   noslip_iterations=str(options.noslip_iterations), iterations=str(options.iterations),
-                  ls_iterations=str(options.ls_iterations), gravity=_fmt(options.gravity))
+                  ls_iterations=str(options.ls_iterations), gravity=_fmt(options.gravity),
+                  tolerance=f"{options.tolerance:g}", noslip_tolerance=f"{options.noslip_tolerance:g}")
     size = ET.SubElement(root, "size")
     size.set("memory", "64M")
     if assets:

@@ -24,7 +24,8 @@ def _prism_vertices(radius: float, half_length: float, segments: int) -> np.ndar
 
 
 def object_elements(obj: ObjectSpec, pose: Pose | None = None, *, base_dir: str | Path | None = None,
-                    free: bool = True, cylinder_segments: int = 0) -> tuple[list[ET.Element], ET.Element]:
+                    free: bool = True, cylinder_segments: int = 0,
+                    options: SimOptions = SimOptions()) -> tuple[list[ET.Element], ET.Element]:
     """Mesh assets and the body of one object (``object/<id>``), free-floating unless ``free=False``.
 
     ``cylinder_segments > 0`` replaces cylinder primitives by convex prisms of that many sides (MJX
@@ -35,9 +36,10 @@ def object_elements(obj: ObjectSpec, pose: Pose | None = None, *, base_dir: str 
         body.set("pos", _fmt(pose.pos))
         body.set("quat", _fmt(pose.quat_wxyz))
     if free:
-        ET.SubElement(body, "freejoint", name=name)
-    common = {"friction": _fmt(obj.friction), "contype": str(WORLD_CONTYPE), "conaffinity": str(WORLD_CONAFFINITY),
-              "rgba": "0.85 0.55 0.3 1"}
+        ET.SubElement(body, "joint", name=name, type="free", damping=f"{options.object_damping:g}")
+    common = {"friction": _fmt(obj.friction), "condim": str(options.object_condim), "solref": _fmt(options.object_solref),
+              "solimp": _fmt(options.object_solimp), "solmix": f"{options.object_solmix:g}", "contype": str(WORLD_CONTYPE),
+              "conaffinity": str(WORLD_CONAFFINITY), "rgba": "0.85 0.55 0.3 1"}
     common["density"] = f"{obj.density if obj.mass is None else _density_for_mass(obj, base_dir):.10g}"
     assets = []
     for k, ref in enumerate(obj.collision):
@@ -112,7 +114,7 @@ def scene_xml(scene: SceneSpec | None = None, spec: GripperSpec | None = None, *
     table = scene.table if scene is not None and table is None else table
     assets, bodies = [], []
     for obj, pose in placed:
-        a, b = object_elements(obj, pose, base_dir=base_dir, cylinder_segments=cylinder_segments)
+        a, b = object_elements(obj, pose, base_dir=base_dir, cylinder_segments=cylinder_segments, options=options)
         assets += a
         bodies.append(b)
     world = ([table_element(table)] if table is not None else []) + bodies

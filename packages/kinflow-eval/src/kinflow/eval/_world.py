@@ -58,9 +58,13 @@ def sim_options(cfg, *, gravity: bool, mjx: bool = False, warp: bool = False) ->
         iterations, ls_iterations = cfg.mjx_iterations or iterations, cfg.mjx_ls_iterations or ls_iterations
     elif warp:
         iterations, ls_iterations = cfg.warp_iterations or iterations, cfg.warp_ls_iterations or ls_iterations
-    return SimOptions(timestep=cfg.timestep, impratio=cfg.impratio, noslip_iterations=0 if mjx else cfg.noslip_iterations,
+    noslip = cfg.noslip_iterations if gravity else cfg.impulse_noslip_iterations
+    tol = cfg.tolerance if gravity else cfg.impulse_tolerance
+    return SimOptions(timestep=cfg.timestep, impratio=cfg.impratio, noslip_iterations=0 if mjx else noslip,
                       iterations=iterations, ls_iterations=ls_iterations,
-                      gravity=(0.0, 0.0, -cfg.gravity if gravity else 0.0))
+                      gravity=(0.0, 0.0, -cfg.gravity if gravity else 0.0), tolerance=tol, noslip_tolerance=tol,
+                      object_condim=cfg.object_condim, object_solref=cfg.object_solref,
+                      object_solimp=cfg.object_solimp, object_damping=cfg.object_damping)
 
 
 def build_job(scene: SceneSpec, spec: GripperSpec, *, options: SimOptions, table: bool = True,

@@ -46,8 +46,10 @@ motion:
 sim:
   kp: 1.5
   kv: 0.0           # Menagerie position servos have no kv; the joints are damped instead
-  force_limit: 0.7  # N m: Menagerie leaves torque unlimited; the Allegro motors' rated max torque
+  force_limit: null  # N m: unlimited, as Menagerie and the reference simulator
   friction: [1.0, 0.005, 0.0001]
+  links:
+    "??_*": {friction: [3.0, 0.005, 0.0001]}  # every finger link (the reference's finger friction)
   joint_damping: 0.1
   armature: 0.0     # Menagerie sets none
 reference:

@@ -8,9 +8,14 @@
       <mass value="0.73"/>
       <inertia ixx="0.001" iyy="0.0025" izz="0.0017" ixy="0" ixz="0" iyz="0"/>
     </inertial>
+    <!-- the hand's housing in two boxes: full width at the flange, narrower towards the fingers -->
+    <collision name="palm_base">
+      <origin xyz="0 -0.0018 -0.0030"/>
+      <geometry><box size="0.0632 0.2044 0.0459"/></geometry>
+    </collision>
     <collision name="palm">
-      <origin xyz="0 -0.0018 0.0200"/>
-      <geometry><box size="0.0632 0.2044 0.0919"/></geometry>
+      <origin xyz="0 -0.0018 0.0430"/>
+      <geometry><box size="0.0420 0.2044 0.0460"/></geometry>
     </collision>
   </link>
   <link name="left_finger">

@@ -49,6 +49,13 @@ sim:
   friction: [1.0, 0.005, 0.0001]
   joint_damping: 0.05
   armature: 0.0002
+  frictionloss: 0.01  # Menagerie's finger joints
+  links:  # the reference simulator's finger friction on every finger and thumb link (the palm keeps 1.0)
+    "ff*": {friction: [2.5, 0.005, 0.0001]}
+    "mf*": {friction: [2.5, 0.005, 0.0001]}
+    "rf*": {friction: [2.5, 0.005, 0.0001]}
+    "lf*": {friction: [2.5, 0.005, 0.0001]}
+    "th*": {friction: [2.5, 0.005, 0.0001]}
 actuators:    # gains and force ranges of the Menagerie model's position actuators
   - {name: FFJ4, joints: {FFJ4: 1}, kp: 1.0, force_limit: 1.0}
   - {name: FFJ3, joints: {FFJ3: 1}, kp: 1.0, force_limit: 1.0}

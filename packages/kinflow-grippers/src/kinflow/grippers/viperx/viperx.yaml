@@ -14,13 +14,19 @@ motion:
   open: {left_finger: 0.057}
   closed: {left_finger: 0.021}
   close_steps: 1000
-sim:                         # Menagerie finger actuator and joint settings
+sim:                         # Menagerie finger joints; the reference simulator's motor per finger and finger contacts
   kp: 300.0
   kv: 0.0
   force_limit: 35.0
   friction: [1.0, 0.005, 0.0001]
   joint_damping: 10.0
   armature: 0.251
+  links:
+    "*_finger_link": {friction: [1.5, 0.005, 0.0001], condim: 4, solref: [0.01, 1.0]}
+  independent: [right_finger]  # the mimic is kinematics; each finger has its own actuator
+actuators:
+  - {name: left, joints: {left_finger: 1.0}, kp: 300.0, force_limit: 35.0}
+  - {name: right, joints: {right_finger: 1.0}, kp: 300.0, force_limit: 35.0}
 reference:
   model: trossen_vx300s/vx300s.xml
   base_body: gripper_link

@@ -1,0 +1,142 @@
+"""The judge's hands carry the physics the reference simulator gives them: fingers that close on a
+box stop at its surface, each finger squeezes with its own motor, a held box survives the impulses."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+from kinflow.core import GraspSet, ObjectSpec, PlacedObject, Pose, PrimitiveGeom, SceneSpec, kinematics, registry
+from kinflow.eval import EvalConfig, impulse_test
+from kinflow.eval._mjcf import gripper_model
+from kinflow.eval._scene_mjcf import scene_model
+from kinflow.eval._world import sim_options
+from kinflow_testing import gripper_names
+
+FRANKA_SQUEEZE = (15.0, 16.0)  # N per finger, the reference's hand closing on a 0.3 kg box
+
+
+def _contact_points(spec, q) -> np.ndarray:
+    kin = kinematics(spec)
+    links = np.array([kin.link_index(c.link) for c in spec.contacts])
+    local = np.array([c.point for c in spec.contacts])
+    return np.asarray(kin.points(np.asarray(q, np.float32), links, local), dtype=float)
+
+
+def _box_between_fingers(spec, mass=0.3, at=0.5):
+    """A cube centred among the contact candidates at the configuration a fraction ``at`` of the
+    way from open to closed, its faces at their mean distance there, shrunk until no gripper geom
+    touches it at ``q_open``; returns (object, pose) for the base at the origin."""
+    q_at = spec.q_open + at * (spec.q_closed - spec.q_open)
+    p_at = _contact_points(spec, q_at)
+    centre = p_at.mean(axis=0)
+    half = float(np.linalg.norm(p_at - centre, axis=1).mean())
+    for _ in range(20):
+        box = ObjectSpec(id="box", source="test", primitives=[PrimitiveGeom(kind="box", size=(half,) * 3)], mass=mass)
+        model, h = scene_model(None, spec, objects=[(box, Pose(pos=tuple(centre)))])
+        data = mujoco.MjData(model)
+        h.gripper.set_pose(model, data, np.eye(4), spec.q_open)
+        mujoco.mj_forward(model, data)
+        if not any(int(data.contact[i].geom1) in h.geom_ids[0] or int(data.contact[i].geom2) in h.geom_ids[0]
+                   for i in range(data.ncon)):
+            return box, Pose(pos=tuple(centre))
+        half *= 0.85
+    raise AssertionError(f"{spec.name}: no box fits between the open fingers")
+
+
+def _close(spec, obj, pose, cfg=EvalConfig(), every=10):
+    """Close from q_open on ``obj`` in the judge's zero-gravity world; the deepest gripper-object
+    penetration over the close (sampled every ``every`` steps), the penetration when the close ends
+    (where the impulse test starts) and the normal force per gripper body then."""
+    model, h = scene_model(None, spec, objects=[(obj, pose)], options=sim_options(cfg, gravity=False))
+    data = mujoco.MjData(model)
+    g = h.gripper
+    g.set_pose(model, data, np.eye(4), spec.q_open)
+    mujoco.mj_forward(model, data)
+    g.set_targets(data, spec.q_closed)
+    og, gg = set(h.geom_ids[0].tolist()), set(g.geom_ids.tolist())
+    deepest = final = 0.0
+    for _ in range(max(spec.motion.close_steps // every, 1)):
+        mujoco.mj_step(model, data, every)
+        final = 0.0
+        for i in range(data.ncon):
+            c = data.contact[i]
+            if {int(c.geom1), int(c.geom2)} & og and {int(c.geom1), int(c.geom2)} & gg:
+                final = max(final, -float(c.dist))
+        deepest = max(deepest, final)
+    force: dict[str, float] = {}
+    f6 = np.zeros(6)
+    for i in range(data.ncon):
+        c = data.contact[i]
+        pair = (int(c.geom1), int(c.geom2))
+        gid = pair[0] if pair[0] in gg else pair[1] if pair[1] in gg else None
+        if gid is None or not set(pair) & og:
+            continue
+        mujoco.mj_contactForce(model, data, i, f6)
+        body = model.body(model.geom_bodyid[gid]).name
+        force[body] = force.get(body, 0.0) + float(f6[0])
+    return deepest, final, force
+
+
+@pytest.mark.parametrize("name", gripper_names())
+def test_closing_on_a_box_stops_at_its_surface(name):
+    spec = registry.get(name)
+    if len(spec.contacts) < 2:
+        pytest.skip(f"{name}: fewer than two contact candidates, no box between fingers")
+    for at in (0.5, 0.7, 0.85):  # the first box the closing fingers reach
+        obj, pose = _box_between_fingers(spec, at=at)
+        deepest, final, force = _close(spec, obj, pose)
+        if force:
+            break
+    assert force, f"{name}: the fingers never reached the box"
+    assert final <= 1e-3, f"{name}: the closed fingers sit {1000 * final:.2f} mm inside the box"
+    assert deepest <= 3e-3, f"{name}: a finger struck {1000 * deepest:.2f} mm into the box while closing"
+
+
+@pytest.mark.parametrize("name", [n for n in gripper_names() if n in ("franka", "viperx")])
+def test_parallel_jaw_each_finger_squeezes_and_holds(name):
+    spec = registry.get(name)
+    obj, pose = _box_between_fingers(spec, at=0.25)  # fingers stop early: the motors reach their force limit
+    _, _, force = _close(spec, obj, pose)
+    fingers = sorted({c.link for c in spec.contacts})
+    per_finger = [force.get(f"gripper/{f}", 0.0) for f in fingers]
+    assert min(per_finger) > 0.9 * max(per_finger), f"{name}: unequal squeeze {per_finger}"
+    if name == "franka":  # the reference's figure, within 10 %
+        lo, hi = FRANKA_SQUEEZE
+        assert 0.9 * lo <= min(per_finger) and max(per_finger) <= 1.1 * hi, per_finger
+    grasps = GraspSet(name, np.eye(4)[None], spec.q_open[None], ["box"])
+    res = impulse_test(PlacedObject(object=obj, pose=pose), spec, grasps, EvalConfig(), workers=1)
+    assert res.reasons == ["held"], res.reasons
+
+
+def test_sim_params_reach_the_model():
+    """Per-joint damping / armature / frictionloss, per-link contact classes, one motor per finger
+    and no mimic constraint on an independent joint, as the Franka spec declares them."""
+    spec = registry.get("franka")
+    model, h = gripper_model(spec)
+    for jn in ("finger_joint1", "finger_joint2"):
+        j = model.joint(f"gripper/{jn}")
+        dof = model.jnt_dofadr[j.id]
+        assert (model.dof_damping[dof], model.dof_armature[dof], model.dof_frictionloss[dof]) == (100.0, 1.0, 1.0)
+    assert model.neq == 1  # the base weld only: the fingers are not tied by their mimic
+    assert model.nu == 2 and np.allclose(model.actuator_forcerange, [[-15, 15], [-15, 15]])
+    pads = [g for g in h.geom_ids if model.body(model.geom_bodyid[g]).name.endswith("finger")]
+    assert pads and np.allclose(model.geom_friction[pads], [1.5, 0.3, 0.1])
+    np.testing.assert_allclose(h.ctrl_from_dofs, [[1.0], [1.0]])  # both motors follow the one DoF
+
+
+def test_object_contacts_are_the_reference_objects():
+    spec = registry.get("franka")
+    box = ObjectSpec(id="box", source="test", primitives=[PrimitiveGeom(kind="box", size=(0.02, 0.02, 0.02))], mass=0.1)
+    scene = SceneSpec(id="s", objects=[PlacedObject(object=box, pose=Pose())])
+    cfg = EvalConfig()
+    model, h = scene_model(scene, spec, options=sim_options(cfg, gravity=False))
+    g = int(h.geom_ids[0][0])
+    assert model.geom_condim[g] == 4
+    np.testing.assert_allclose(model.geom_solref[g], cfg.object_solref)
+    np.testing.assert_allclose(model.geom_solimp[g, :3], cfg.object_solimp)
+    np.testing.assert_allclose(model.geom_friction[g], (1.0, 0.3, 0.1))
+    assert model.opt.noslip_iterations == cfg.impulse_noslip_iterations
+    assert not model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_MULTICCD
+    lift, _ = scene_model(scene, spec, options=sim_options(cfg, gravity=True))
+    assert lift.opt.noslip_iterations == cfg.noslip_iterations and lift.opt.tolerance == cfg.tolerance
