@@ -19,6 +19,7 @@ data_app = typer.Typer(help="Inspect and check kinflow datasets.", no_args_is_he
 def kinflow_commands(app: typer.Typer) -> None:
     app.command("datagen")(datagen)
     app.command("demo")(demo)
+    app.command("benchmark")(benchmark)
     app.add_typer(data_app, name="data")
 
 
@@ -163,7 +164,14 @@ def print_losses(info: dict, k: int = 3) -> None:
             lost = sum(n for _, n in top_reasons(reasons.get(stage, {}), 1000))
             if not top:
                 continue
-            t.add_row(g, label, str(lost), ", ".join(f"{r} {n}" for r, n in top))
+            text = ", ".join(f"{r} {n}" for r, n in top)
+            hits: dict[str, int] = {}
+            for r, n in reasons.get(stage, {}).items():
+                if "/" in r:
+                    hits[r.split("/", 1)[1]] = hits.get(r.split("/", 1)[1], 0) + n
+            if hits:
+                text += " (hit " + ", ".join(f"{h} {n}" for h, n in sorted(hits.items(), key=lambda kv: -kv[1])) + ")"
+            t.add_row(g, label, str(lost), text)
             if int(y.get(survivors, 0)) == 0:
                 hint = reason_hint(top[0][0])
                 warnings.append(f"[yellow]warning[/]: {g}: no grasp survived the {label}; mostly {top[0][0]} "
@@ -304,3 +312,48 @@ def demo(
     report = out / "report"
     console.print(f"report: {report / 'README.md'}  ({rep['timings']['total_s'] / 60:.1f} min; "
                   f"run logs in {report / 'logs'}; view it: kinflow view {report})", markup=False, highlight=False)
+
+
+def benchmark(
+    checkpoint: Path = typer.Option(..., "--checkpoint", help="a model checkpoint (.npz)"),
+    data: Path = typer.Option(..., "--data", help="a dataset folder whose scenes are evaluated"),
+    out: Path = typer.Option(Path("benchmark"), "-o", "--out", help="folder for benchmark.json / benchmark.md"),
+    gripper: str = typer.Option("", "--gripper", help="grippers to evaluate (default: every one the model knows)"),
+    split: str = typer.Option("test", "--split", help="dataset split: test (held-out scenes), train, or all"),
+    scenes: int = typer.Option(0, "--scenes", help="at most this many scenes (0: all of the split)"),
+    target: int = typer.Option(100, "--target", help="collision-free grasps lift-tested per scene (paper: 100)"),
+    batch: int = typer.Option(100, "--batch", help="grasps sampled per round"),
+    rounds: int = typer.Option(5, "--rounds", help="sampling rounds per scene at most"),
+    seed: int = typer.Option(0, "--seed"),
+    quick: bool = typer.Option(False, "--quick", help="short simulations (smoke runs; never in a results table)"),
+) -> None:
+    """The paper's protocol for a checkpoint: sample until --target grasps per scene are collision-free,
+    lift-test them; success with a 95 % CI, NJD, raw and collision rates per gripper."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from kinflow.core.cli import console, run_log
+
+    from ._benchmark import run_benchmark
+
+    names = [s.strip() for s in gripper.split(",") if s.strip()] or None
+    if target < 1 or batch < 1 or rounds < 1:
+        raise typer.BadParameter("--target, --batch and --rounds must be at least 1")
+    sp = None if split == "all" else split
+    settings = {"checkpoint": str(checkpoint), "data": str(data), "split": split, "target": target, "batch": batch,
+                "rounds": rounds, "seed": seed, "quick": quick, "grippers": names}
+    with run_log("benchmark", settings) as log, Progress(TextColumn("{task.description}"), BarColumn(),
+                                                          MofNCompleteColumn(), TimeElapsedColumn(), console=console) as bar:
+        task = bar.add_task("benchmark (sample, collision check, lift test)", total=None)
+
+        def progress(g, sid, row, total):
+            bar.update(task, total=total)
+            bar.advance(task)
+            log.event("scene", f"{g} {sid}: {row['held']} of {row['lift_tested']} held", gripper=g, scene=sid, **row)
+
+        report = run_benchmark(checkpoint, data, out, grippers=names, split=sp, scenes=scenes or None, target=target,
+                               batch=batch, max_rounds=rounds, seed=seed, quick=quick, progress=progress)
+        log.event("benchmark", "done", **{k: v for k, v in report.items() if k != "scenes"})
+    from ._benchmark import markdown
+
+    console.print(markdown(report))
+    console.print(f"[green]benchmark[/]: {out}/benchmark.md  (run log: {log.path})")

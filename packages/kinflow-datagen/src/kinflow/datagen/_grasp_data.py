@@ -25,7 +25,7 @@ from ._contact_matching import (
     sample_contact_matching_many,
 )
 from kinflow.core._dataset import Layout
-from ._geometry import visual_mesh
+from ._geometry import collision_meshes, visual_mesh
 from ._gripper_frame import is_parallel_jaw
 
 
@@ -38,8 +38,11 @@ class GraspDataConfig(BaseModel):
     candidates_per_object: int = Field(512, gt=0, description="sampled grasps per object before the impulse test")
     table_oversample: int = Field(
         4, ge=1, description="sample this many times more candidates and impulse-test first those whose pre-grasp "
-        "clears the table in at least one scene the object rests in (1: no table-aware selection)")
-    max_lift_per_scene: int = Field(3000, gt=0, description="collision-free grasps lift-tested per scene")
+        "clears the table in at least one scene the object rests in (1: no table-aware selection); a parallel jaw "
+        "searches all its antipodal grasps for ones clear of the table and of the object instead")
+    max_lift_per_scene: int = Field(3000, gt=0, description="collision-free grasps lift-tested per scene at most")
+    lift_until_kept: bool = Field(True, description="stop lift-testing a scene once keep_per_scene grasps held "
+                                                    "(kinflow; False: test up to max_lift_per_scene)")
     keep_per_scene: int = Field(1500, gt=0, description="held grasps kept per scene and gripper")
     surface_points: int = Field(30000, gt=0, description="surface samples per object for contact matching")
     antipodal: AntipodalConfig = AntipodalConfig()
@@ -89,14 +92,8 @@ def sample_candidates_many(spec: GripperSpec, objs: list[ObjectSpec], cfg: Grasp
     meshes = [visual_mesh(obj, base_dir) for obj in objs]
     rngs = [np.random.default_rng(seed) for seed in seeds]
     if is_parallel_jaw(spec):
-        out = []
-        for mesh, seed, rng in zip(meshes, seeds, rngs):
-            T, q = sample_antipodal(spec, mesh, cfg.antipodal, seed=seed)
-            if cfg.antipodal.clearance is not None and len(T):
-                p, _ = surface_samples(mesh, cfg.contact.clearance_points, rng)
-                ok = _first_clear(spec, T, q, p, cfg.antipodal.clearance, n, rng)
-                T, q = T[ok], q[ok]
-            out.append((T, q))
+        out = [antipodal_candidates(spec, mesh, cfg, seed=seed, rng=rng, n=n, surface=collision_surface(obj, base_dir))[:2]
+               for obj, mesh, seed, rng in zip(objs, meshes, seeds, rngs)]
     else:
         clouds = [surface_samples(mesh, cfg.surface_points, rng) for mesh, rng in zip(meshes, rngs)]
         contact = cfg.contact.model_copy(update={"seeds": max(1, min(cfg.contact.seeds, n))})
@@ -115,6 +112,39 @@ def sample_candidates_many(spec: GripperSpec, objs: list[ObjectSpec], cfg: Grasp
             T, q = T[idx], q[idx]
         result.append((T, q))
     return result
+
+
+def collision_surface(obj: ObjectSpec, base_dir=None):
+    """The surface the judge collides with: the convex hull of every collision piece, merged (a
+    cup's hulls fill what its visual mesh leaves open)."""
+    import trimesh
+
+    parts = [m.convex_hull for m in collision_meshes(obj, base_dir)]
+    return parts[0] if len(parts) == 1 else trimesh.util.concatenate(parts)
+
+
+def antipodal_candidates(spec: GripperSpec, mesh, cfg: GraspDataConfig, *, seed: int, rng, n: int,
+                         placements: np.ndarray | None = None, surface=None) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Antipodal grasps on ``mesh``, searched until ``n`` pass the cheap pre-checks: with
+    ``placements`` (the object's poses on the table in its scenes) the pre-grasp must clear the
+    table in one of them, then (``cfg.antipodal.clearance``) the collision primitives must stay off
+    the object's surface samples (of ``surface``, the collision pieces; default ``mesh``). Returns
+    (T_obj_base, DoFs, counts: sampled, table_clear)."""
+    T, q = sample_antipodal(spec, mesh, cfg.antipodal, seed=seed)
+    counts = {"sampled": len(T), "table_clear": len(T)}
+    if placements is not None and len(T):
+        tol = _eval_config(cfg).collision_tolerance + 1e-6
+        clear = table_clearance(spec, T, q, np.asarray(placements, np.float64), cfg) >= -tol
+        counts["table_clear"] = int(clear.sum())
+        T, q = T[clear], q[clear]
+    if cfg.antipodal.clearance is not None and len(T):
+        p, _ = surface_samples(mesh if surface is None else surface, cfg.contact.clearance_points, rng)
+        ok = _first_clear(spec, T, q, p, cfg.antipodal.clearance, n, rng)
+        T, q = T[ok], q[ok]
+    if len(T) > n:
+        idx = np.sort(rng.choice(len(T), n, replace=False))
+        T, q = T[idx], q[idx]
+    return T, q, counts
 
 
 def _first_clear(spec, T, q, points, clearance: float, need: int, rng, block: int = 1024) -> np.ndarray:
@@ -177,13 +207,27 @@ def object_units(spec: GripperSpec, objs: list[ObjectSpec], cfg: GraspDataConfig
         raise ValueError("object_units: give placements for every object or for none")
     seeds = [unit_seed(cfg.seed, "object", obj.id, spec.name) for obj in objs]
     oversample = cfg.table_oversample > 1 and bool(objs) and placements[0] is not None
-    n = cfg.candidates_per_object * (cfg.table_oversample if oversample else 1)
-    sampled = sample_candidates_many(spec, objs, cfg, seeds=seeds, base_dir=base_dir, n=n, pad_to=pad_to)
+    jaw = is_parallel_jaw(spec) and spec.n_dofs > 0
+    if jaw:  # the table and object pre-checks run inside the candidate search, over every sampled grasp
+        sampled, pre = [], []
+        for obj, seed, where in zip(objs, seeds, placements):
+            T, q, c = antipodal_candidates(spec, visual_mesh(obj, base_dir), cfg, seed=seed,
+                                           rng=np.random.default_rng(seed), n=cfg.candidates_per_object,
+                                           placements=where if oversample else None,
+                                           surface=collision_surface(obj, base_dir))
+            sampled.append((T, q))
+            pre.append(c)
+    else:
+        n = cfg.candidates_per_object * (cfg.table_oversample if oversample else 1)
+        sampled = sample_candidates_many(spec, objs, cfg, seeds=seeds, base_dir=base_dir, n=n, pad_to=pad_to)
+        pre = [None] * len(objs)
     ecfg = _eval_config(cfg)
     out = []
-    for obj, where, (T, q) in zip(objs, placements, sampled):
+    for obj, where, (T, q), c in zip(objs, placements, sampled, pre):
         yields = {}
-        if oversample:
+        if c is not None and oversample:
+            yields = {**c, "reasons": {"table": {"pregrasp_in_table": c["sampled"] - c["table_clear"]}}}
+        elif oversample:
             clear = table_clearance(spec, T, q, np.asarray(where, np.float64), cfg) >= -(ecfg.collision_tolerance + 1e-6)
             keep = np.flatnonzero(clear)[: cfg.candidates_per_object]
             yields = {"sampled": len(T), "table_clear": int(clear.sum()),
@@ -242,14 +286,29 @@ def scene_unit(spec: GripperSpec, scene: SceneSpec, per_object: dict[str, GraspS
     yields["collision_free"] = len(free)
     if len(free) > cfg.max_lift_per_scene:
         free = free.subset(np.sort(rng.choice(len(free), cfg.max_lift_per_scene, replace=False)))
+    # lift-test in a seeded random order, in rounds, until keep_per_scene grasps held: a grasp that
+    # would be dropped unused is never simulated (all of them with lift_until_kept=False)
+    order = rng.permutation(len(free))
+    tested, codes, held_n = [], {}, 0
+    while len(tested) < len(free) and (held_n < cfg.keep_per_scene or not cfg.lift_until_kept):
+        need = cfg.keep_per_scene - held_n if cfg.lift_until_kept else len(free)
+        take = order[len(tested): len(tested) + max(int(1.1 * need) + 8, 32)]
+        res = lift_test(scene, spec, free.subset(np.sort(take)), ecfg, backend=cfg.backend, workers=cfg.workers,
+                        base_dir=base_dir, progress=progress)
+        tested.append((np.sort(take), res.success.astype(np.int8)))
+        held_n += int(res.success.sum())
+        for r, c in res.counts().items():
+            codes[r] = codes.get(r, 0) + c
+        if sum(len(t) for t, _ in tested) >= len(free):
+            break
+    idx = np.sort(np.concatenate([t for t, _ in tested])) if tested else np.zeros(0, int)
+    labels = np.zeros(len(free), np.int8)
+    for t, lab in tested:
+        labels[t] = lab
+    free, labels = free.subset(idx), labels[idx]
     yields["lift_tested"] = len(free)
-    if len(free):
-        res = lift_test(scene, spec, free, ecfg, backend=cfg.backend, workers=cfg.workers, base_dir=base_dir,
-                        progress=progress)
-        labels = res.success.astype(np.int8)
-        yields["reasons"]["lift"] = res.counts()
-    else:
-        labels = np.zeros(0, np.int8)
+    if tested:
+        yields["reasons"]["lift"] = codes
     held = np.flatnonzero(labels == 1)
     failed = np.flatnonzero(labels == 0)
     if len(held) > cfg.keep_per_scene:

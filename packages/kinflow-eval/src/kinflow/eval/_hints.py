@@ -34,10 +34,11 @@ def reason_family(reason: str) -> str:
 
 
 def top_reasons(counts: dict[str, int], k: int = 3, *, families: bool = True, skip=("held", "collision_free")):
-    """The ``k`` most frequent failure reasons as (reason, count), directions/steps merged if ``families``."""
+    """The ``k`` most frequent failure reasons as (reason, count), directions/steps merged if ``families``;
+    refinements such as ``collision_at_pregrasp/table`` (a reason split by what was hit) are left out."""
     merged: dict[str, int] = {}
     for r, n in counts.items():
-        if r in skip:
+        if r in skip or "/" in r:
             continue
         key = reason_family(r) if families else r
         merged[key] = merged.get(key, 0) + int(n)

@@ -1,0 +1,136 @@
+"""The paper's evaluation protocol for a checkpoint over a dataset's scenes (its Table I).
+
+Per scene and gripper: sample with the model (collision-aware guidance on) in rounds until
+``target`` grasps pass the collision check (at most ``max_rounds`` rounds), lift-test the first
+``target`` collision-free ones. Per gripper: success = held / lift-tested with a 95 % scene-level
+bootstrap interval, NJD over the held grasps, the collision rate of everything sampled (before filtering)
+and the raw rate (held / sampled).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from kinflow.core import GraspSet, atomic_write_bytes
+
+
+def _sample_scene(net, tcfg, gripper: str, scene, cloud, *, target: int, batch: int, max_rounds: int, seed: int,
+                  ecfg, backend: str, base_dir, guidance: bool = True):
+    """Sampled grasps of one scene until ``target`` are collision-free: (all sampled, their
+    collision results, indices of the first ``target`` collision-free)."""
+    import jax
+
+    from kinflow.core.train import assign_objects, make_sampler, to_grasp_set
+    from kinflow.eval import collision_check
+
+    sampler = make_sampler(net, gripper, n=batch, flow=tcfg.flow, dummy=tcfg.dummy, collision_guidance=guidance,
+                           table_height=scene.table.height if scene.table is not None else None)
+    pts = jax.numpy.asarray(cloud.points)
+    sets, free, cols = [], [], []
+    n_free = 0
+    for r in range(max_rounds):
+        state, _ = sampler(pts, jax.random.PRNGKey(seed * 1000 + r))
+        gs = assign_objects(to_grasp_set(gripper, state, scene_id=scene.id), cloud.points, cloud.object_index,
+                            [o.object.id for o in scene.objects])
+        col = collision_check(scene, gripper, gs, ecfg, backend=backend, base_dir=base_dir)
+        sets.append(gs)
+        cols.append(col.success)
+        n_free += int(col.success.sum())
+        if n_free >= target:
+            break
+    poses = np.concatenate([g.poses for g in sets])
+    dofs = np.concatenate([g.dofs for g in sets])
+    ids = [i for g in sets for i in g.object_ids]
+    ok = np.concatenate(cols)
+    all_gs = GraspSet(gripper, poses, dofs, ids, gripper_version=sets[0].gripper_version, scene_id=scene.id)
+    return all_gs, ok, np.flatnonzero(ok)[:target]
+
+
+def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, grippers: list[str] | None = None,
+                  split: str = "test", scenes: int | None = None, target: int = 100, batch: int = 100,
+                  max_rounds: int = 5, seed: int = 0, quick: bool = False, backend: str = "cpu",
+                  progress=None) -> dict:
+    """Evaluate ``checkpoint`` on the ``split`` scenes of dataset ``data``; writes
+    ``benchmark.json`` and ``benchmark.md`` into ``out`` and returns the JSON's content."""
+    from kinflow.core import Dataset, Layout, registry
+    from kinflow.core.train import load_model
+    from kinflow.eval import EvalConfig, lift_test, njd_of, success_rate
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    net, tcfg, meta = load_model(checkpoint)
+    ds = Dataset(data)
+    base_dir = Layout(ds.root).scenes_dir
+    names = [g for g in (grippers or [g for g in net.grippers if registry.get(g).n_dofs])]
+    unknown = [g for g in names if g not in net.grippers]
+    if unknown:
+        raise ValueError(f"{checkpoint}: the model has no {unknown} (trained for {list(net.grippers)})")
+    sids = ds.scene_ids(split)[: scenes or None]
+    if not sids:
+        raise ValueError(f"{data}: no scenes in split '{split}'")
+    ecfg = EvalConfig.quick() if quick else EvalConfig()
+    rows, per_scene = {}, []
+    t_all = time.perf_counter()
+    for g in names:
+        spec = registry.get(g)
+        held_all, sampled, collided, tested, dofs_held = 0, 0, 0, 0, []
+        flags, groups, cflags, cgroups = [], [], [], []
+        t0 = time.perf_counter()
+        for k, sid in enumerate(sids):
+            scene, cloud = ds.scene(sid), ds.cloud(sid)
+            gs, ok, pick = _sample_scene(net, tcfg, g, scene, cloud, target=target, batch=batch, max_rounds=max_rounds,
+                                         seed=seed + k, ecfg=ecfg, backend=backend, base_dir=base_dir)
+            sub = gs.subset(pick)
+            held = lift_test(scene, g, sub, ecfg, backend=backend, base_dir=base_dir).success if len(sub) else \
+                np.zeros(0, bool)
+            sampled += len(gs)
+            collided += int((~ok).sum())
+            tested += len(sub)
+            held_all += int(held.sum())
+            dofs_held.append(sub.dofs[held])
+            flags.append(held)
+            groups += [sid] * len(held)
+            cflags.append(~ok)
+            cgroups += [sid] * len(ok)
+            per_scene.append({"gripper": g, "scene": sid, "sampled": len(gs), "collision_free": int(ok.sum()),
+                              "lift_tested": len(sub), "held": int(held.sum())})
+            if progress:
+                progress(g, sid, per_scene[-1], len(names) * len(sids))
+        # intervals by a scene-level (cluster) bootstrap: grasps of one scene are not independent
+        sr = success_rate(np.concatenate(flags), groups=np.asarray(groups)) if tested else success_rate(np.zeros(0, bool))
+        cr = success_rate(np.concatenate(cflags), groups=np.asarray(cgroups))
+        d = np.concatenate(dofs_held) if dofs_held else np.zeros((0, spec.n_dofs))
+        njd = float(njd_of(spec, d, np.ones(len(d), bool))) if len(d) >= 2 and spec.n_dofs else None
+        rows[g] = {"scenes": len(sids), "lift_tested": tested, "held": held_all, "success_rate": sr.rate,
+                   "success_ci95": [sr.low, sr.high], "raw_rate": held_all / max(sampled, 1), "sampled": sampled,
+                   "collision_rate": cr.rate, "njd": njd if njd is None or np.isfinite(njd) else None,
+                   "seconds": time.perf_counter() - t0}
+    import platform
+
+    report = {"checkpoint": str(checkpoint), "data": str(data), "split": split, "protocol": "quick" if quick else "reference",
+              "target_collision_free": target, "batch": batch, "max_rounds": max_rounds, "seed": seed,
+              "backend": backend, "machine": f"{platform.machine()}, {__import__('os').cpu_count()} cores",
+              "train_step": meta.get("step") if isinstance(meta, dict) else None,
+              "seconds": time.perf_counter() - t_all, "grippers": rows, "scenes": per_scene}
+    atomic_write_bytes(out / "benchmark.json", json.dumps(report, indent=1).encode())
+    atomic_write_bytes(out / "benchmark.md", markdown(report).encode())
+    return report
+
+
+def markdown(report: dict) -> str:
+    """The benchmark's table, as the paper's Table I plus the raw and collision rates."""
+    lines = [f"Checkpoint `{report['checkpoint']}` on `{report['data']}` ({report['split']} split, "
+             f"{report['protocol']} protocol, {report['backend']} judge, {report['machine']}, "
+             f"{report['seconds'] / 60:.1f} min)", "",
+             "| gripper | scenes | success (95 % CI) | NJD | raw rate | collisions before filtering | lift-tested |",
+             "|---|---:|---|---:|---:|---:|---:|"]
+    for g, r in report["grippers"].items():
+        lo, hi = r["success_ci95"]
+        njd = "–" if r["njd"] is None else f"{r['njd']:.3f}"
+        lines.append(f"| {g} | {r['scenes']} | {100 * r['success_rate']:.1f} % ({100 * lo:.1f}–{100 * hi:.1f}) | {njd} | "
+                     f"{100 * r['raw_rate']:.1f} % | {100 * r['collision_rate']:.1f} % | {r['lift_tested']} |")
+    return "\n".join(lines) + "\n"
