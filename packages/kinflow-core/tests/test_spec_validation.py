@@ -160,3 +160,26 @@ def test_errors_have_no_pydantic_prefix(tmp_path):
     s = mod(contacts=[{"link": "tip", "point": [0, 0, 0], "normal": [0, 0, 0]}])
     msg = expect(tmp_path, "normal must be a non-zero vector", "contacts[0].normal", s)
     assert "Value error" not in msg
+
+
+def test_sim_overrides_name_what_they_miss(tmp_path):
+    expect(tmp_path, "matches no moving joint", "sim.joints.finger*", mod(sim={"joints": {"finger*": {"damping": 1}}}))
+    expect(tmp_path, "matches no link", "sim.links.pad", mod(sim={"links": {"pad": {"condim": 4}}}))
+    expect(tmp_path, "'j_left' is not a mimic joint", "sim.independent[0]", mod(sim={"independent": ["j_left"]}))
+    expect(tmp_path, "no actuator drives it", "sim.independent[0]", mod(sim={"independent": ["j_right"]}))
+    expect(tmp_path, "Input should be 1, 3, 4 or 6", "sim.condim", mod(sim={"condim": 2}))
+
+
+def test_sim_overrides_resolve_by_pattern(tmp_path):
+    s = mod(sim={"joint_damping": 0.5, "frictionloss": 0.1, "joints": {"j_*": {"damping": 2.0}, "j_right": {"armature": 0.3}},
+                 "friction": [1.0, 0.01, 0.001], "links": {"le*": {"friction": [2.0, 0.1, 0.01], "condim": 4}},
+                 "independent": ["j_right"]},
+            actuators=[{"name": "l", "joints": {"j_left": 1.0}, "kp": 10, "force_limit": 5},
+                       {"name": "r", "joints": {"j_right": 1.0}, "kp": 10, "force_limit": None}])
+    spec = GripperSpec.from_file(write(tmp_path, s))
+    assert spec.sim.joint("j_left") == (2.0, 0.001, 0.1)
+    assert spec.sim.joint("j_right") == (2.0, 0.3, 0.1)
+    c = spec.sim.contact("left")
+    assert (c.friction, c.condim, c.solref) == ((2.0, 0.1, 0.01), 4, (0.02, 1.0))
+    assert spec.sim.contact("palm").friction == (1.0, 0.01, 0.001)
+    assert spec.actuators[1].force_limit is None

@@ -209,3 +209,32 @@ def test_table_clearance_agrees_with_mujoco(gripper):
         dropped += int((~clear).sum())
         hits += int(((res.info["collision_kind"][:, 0] == 2)).sum())
     assert dropped >= hits > 0, f"{dropped} dropped, {hits} table hits found by MuJoCo"
+
+
+def test_scene_lift_tests_stop_once_enough_held():
+    """Lift tests run in seeded rounds until keep_per_scene grasps held; the rest are never simulated."""
+    from kinflow.core import ObjectSpec, PlacedObject, Pose, PrimitiveGeom, SceneSpec, TableSpec
+    from kinflow.datagen._grasp_data import GraspDataConfig, scene_unit
+    from kinflow.core import registry
+
+    half = (0.02, 0.04, 0.03)
+    box = ObjectSpec(id="box", source="test", primitives=[PrimitiveGeom(kind="box", size=half)], mass=0.1)
+    scene = SceneSpec(id="s", table=TableSpec(), objects=[PlacedObject(object=box, pose=Pose(pos=(0, 0, half[2])))])
+    rng = np.random.default_rng(0)
+    n = 40
+    poses = np.tile(np.eye(4), (n, 1, 1))
+    poses[:, :3, :3] = np.stack([[0, 1, 0], [1, 0, 0], [0, 0, -1.0]], axis=1)
+    poses[:, :3, 3] = np.c_[np.zeros(n), rng.uniform(-0.02, 0.02, n), np.full(n, half[2] + 0.078)]  # object frame: pads at the box top
+    per_object = {"box": GraspSet("franka", poses, np.full((n, 1), 0.032), ["box"] * n)}
+    quick = {"close_steps": 300, "lift_steps": 300, "lift_height": 0.05, "lift_check_every": 100}
+    cfg = GraspDataConfig(keep_per_scene=5, eval=quick, workers=1)
+    gs, y = scene_unit(registry.get("franka"), scene, per_object, cfg)
+    assert y["collision_free"] == n and y["held"] >= 5
+    assert y["lift_tested"] <= 16 + 16 and y["lift_tested"] < n  # one or two rounds of 16
+    assert sum(y["reasons"]["lift"].values()) == y["lift_tested"]
+    failed = y["lift_tested"] - y["reasons"]["lift"].get("held", 0)
+    assert len(gs) == y["held"] + failed and int((gs.labels == 1).sum()) == y["held"] == 5  # held kept: at most 5
+    again = scene_unit(registry.get("franka"), scene, per_object, cfg)[0]
+    np.testing.assert_array_equal(again.poses, gs.poses)  # seeded: the same grasps every time
+    every = scene_unit(registry.get("franka"), scene, per_object, cfg.model_copy(update={"lift_until_kept": False}))[1]
+    assert every["lift_tested"] == n

@@ -140,3 +140,21 @@ def test_object_contacts_are_the_reference_objects():
     assert not model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_MULTICCD
     lift, _ = scene_model(scene, spec, options=sim_options(cfg, gravity=True))
     assert lift.opt.noslip_iterations == cfg.noslip_iterations and lift.opt.tolerance == cfg.tolerance
+
+
+def test_unlimited_servos_stay_unlimited():
+    spec = registry.get("allegro")
+    assert all(a.force_limit is None for a in spec.resolved_actuators())
+    model, _ = gripper_model(spec)
+    assert not model.actuator_forcelimited.any()
+
+
+def test_reason_families_and_hints():
+    from kinflow.eval import reason_hint, top_reasons
+
+    counts = {"held": 50, "lost_contact_impulse_+x": 4, "lost_contact_impulse_-y": 3, "collision_at_pregrasp": 5,
+              "collision_at_pregrasp/table": 5, "no_contact_after_close": 1}
+    assert top_reasons(counts, 2) == [("lost_contact_impulse", 7), ("collision_at_pregrasp", 5)]
+    assert top_reasons(counts, 5, families=False)[0] == ("collision_at_pregrasp", 5)
+    assert "pads" in reason_hint("collision_at_pregrasp") and reason_hint("lost_contact_lift_step_900")
+    assert reason_hint("held") == ""

@@ -33,7 +33,7 @@ def _sample_scene(net, tcfg, gripper: str, scene, cloud, *, target: int, batch: 
     sets, free, cols = [], [], []
     n_free = 0
     for r in range(max_rounds):
-        state, _ = sampler(pts, jax.random.PRNGKey(seed * 1000 + r))
+        state = sampler(pts, jax.random.PRNGKey(seed * 1000 + r))
         gs = assign_objects(to_grasp_set(gripper, state, scene_id=scene.id), cloud.points, cloud.object_index,
                             [o.object.id for o in scene.objects])
         col = collision_check(scene, gripper, gs, ecfg, backend=backend, base_dir=base_dir)

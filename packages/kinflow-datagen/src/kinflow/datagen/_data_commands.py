@@ -348,7 +348,7 @@ def benchmark(
         def progress(g, sid, row, total):
             bar.update(task, total=total)
             bar.advance(task)
-            log.event("scene", f"{g} {sid}: {row['held']} of {row['lift_tested']} held", gripper=g, scene=sid, **row)
+            log.event("scene", f"{g} {sid}: {row['held']} of {row['lift_tested']} held", **row)
 
         report = run_benchmark(checkpoint, data, out, grippers=names, split=sp, scenes=scenes or None, target=target,
                                batch=batch, max_rounds=rounds, seed=seed, quick=quick, progress=progress)

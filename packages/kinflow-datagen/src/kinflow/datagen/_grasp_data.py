@@ -292,7 +292,8 @@ def scene_unit(spec: GripperSpec, scene: SceneSpec, per_object: dict[str, GraspS
     tested, codes, held_n = [], {}, 0
     while len(tested) < len(free) and (held_n < cfg.keep_per_scene or not cfg.lift_until_kept):
         need = cfg.keep_per_scene - held_n if cfg.lift_until_kept else len(free)
-        take = order[len(tested): len(tested) + max(int(1.1 * need) + 8, 32)]
+        done = sum(len(t) for t, _ in tested)
+        take = order[done: done + max(int(1.2 * need) + 4, 16)]
         res = lift_test(scene, spec, free.subset(np.sort(take)), ecfg, backend=cfg.backend, workers=cfg.workers,
                         base_dir=base_dir, progress=progress)
         tested.append((np.sort(take), res.success.astype(np.int8)))

@@ -111,6 +111,33 @@ class FlowNetConfig(BaseModel):
         base.update(overrides)
         return cls(**base)
 
+    @classmethod
+    def small(cls, **overrides) -> "FlowNetConfig":
+        """A network that sees objects and trains on a laptop CPU: 2,048 points, a pyramid of
+        512 / 128 / 32 (stage-0 points ≈ 1 cm apart on a tabletop scene), 16 channels."""
+        base = dict(
+            channels=16,
+            n_points=2048,
+            stage_points=(512, 128, 32),
+            stage_channels=(16, 32, 32),
+            stage_layers=(1, 2, 2),
+            knn=5,
+            query_knn=8,
+            readout_blocks=2,
+            field_channels=16,
+            kin_layers=1,
+            head_layers=2,
+            heads=4,
+            hidden=32,
+            tp_channels=4,
+            dot_channels=4,
+            dir_channels=8,
+            time_dim=16,
+            dist_dim=16,
+        )
+        base.update(overrides)
+        return cls(**base)
+
     @property
     def irreps(self) -> str:
         """The irreps of every feature channel, e.g. ``0e+1e+2e``."""

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from .._errors import KinflowError
 from ..flow import FlowConfig
@@ -57,6 +57,20 @@ class TrainConfig(BaseModel):
     sample_every: int = Field(0, ge=0, description="log sampled grasps as 3D scene entities every N steps (0: never)")
     nan_patience: int = Field(5, ge=1, description="stop after this many non-finite steps in a row")
     data_parallel: Literal["auto", "off"] = "auto"
+
+    @field_validator("model", mode="before")
+    @classmethod
+    def _preset(cls, v):
+        """``model = "small"`` (or ``"tiny"``, ``"reference"``), or a table with ``preset`` plus overrides."""
+        presets = {"tiny": FlowNetConfig.tiny, "small": FlowNetConfig.small, "reference": FlowNetConfig}
+        if isinstance(v, str):
+            v = {"preset": v}
+        if isinstance(v, dict) and "preset" in v:
+            rest = {k: x for k, x in v.items() if k != "preset"}
+            if v["preset"] not in presets:
+                raise ValueError(f"unknown model preset {v['preset']!r} (presets: {', '.join(presets)})")
+            return presets[v["preset"]](**rest)
+        return v
 
     @classmethod
     def from_file(cls, path: str | Path, **overrides) -> "TrainConfig":

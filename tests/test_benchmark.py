@@ -1,0 +1,74 @@
+"""``kinflow benchmark``: the paper's protocol for a checkpoint over a dataset's scenes."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from kinflow_testing import toy_dataset
+
+from kinflow.core.model import FlowNetConfig
+from kinflow.core.train import TrainConfig, train
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bench")
+    toy = toy_dataset(root / "data", n_grasps=32, n_points=256, n_scenes=2)
+    cfg = TrainConfig(dataset=str(toy), out=str(root / "run"), model=FlowNetConfig.tiny(n_points=256),
+                      grasps_per_scene=8, steps=2, checkpoint_every=2, seed=0)
+    return toy, train(cfg)["checkpoint"], root
+
+
+def test_benchmark_refuses_a_gripper_the_model_lacks(trained):
+    from kinflow.datagen._benchmark import run_benchmark
+
+    toy, ckpt, root = trained
+    with pytest.raises(ValueError, match="the model has no \\['shadow'\\]"):
+        run_benchmark(ckpt, toy, root / "out2", grippers=["shadow"], split=None, quick=True)
+
+
+def test_model_presets():
+    small = FlowNetConfig.small()
+    assert small.n_points >= 2048 and small.stage_points[0] >= 512
+    cfg = TrainConfig(dataset="d", model="small")
+    assert cfg.model == small
+    assert TrainConfig(dataset="d", model={"preset": "small", "channels": 32}).model.channels == 32
+    with pytest.raises(ValueError, match="unknown model preset 'huge'"):
+        TrainConfig(dataset="d", model="huge")
+    assert np.all(np.diff((small.n_points, *small.stage_points)) < 0)
+
+
+def test_benchmark_cli_writes_the_table(trained, tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    toy, ckpt, _ = trained
+    env = {**os.environ, "KINFLOW_RUNS": str(tmp_path / "runs"), "COLUMNS": "200"}
+    p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "benchmark", "--checkpoint", str(ckpt), "--data", str(toy),
+                        "--split", "test", "-o", str(tmp_path / "bench"), "--quick", "--target", "4", "--batch", "8",
+                        "--rounds", "1"], capture_output=True, text=True, env=env, timeout=600)
+    # the toy dataset holds no test scenes: one clear line, exit 2
+    assert p.returncode == 2 and "no scenes in split 'test'" in p.stderr + p.stdout, p.stdout[-2000:] + p.stderr[-2000:]
+    p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "benchmark", "--checkpoint", str(ckpt), "--data", str(toy),
+                        "--split", "all", "-o", str(tmp_path / "bench"), "--quick", "--target", "4", "--batch", "8",
+                        "--rounds", "1"], capture_output=True, text=True, env=env, timeout=600)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    assert "| franka | 2 |" in p.stdout and (tmp_path / "bench" / "benchmark.md").is_file()
+    assert list((tmp_path / "runs").glob("benchmark-*.mcap"))
+    rep = json.loads((tmp_path / "bench" / "benchmark.json").read_text())
+    r = rep["grippers"]["franka"]
+    rows = [s for s in rep["scenes"] if s["gripper"] == "franka"]
+    assert len(rows) == 2 == r["scenes"] and rep["protocol"] == "quick"
+    for s in rows:  # one round of 8, the first 4 collision-free lift-tested
+        assert s["sampled"] == 8 and s["lift_tested"] == min(4, s["collision_free"]) and s["held"] <= s["lift_tested"]
+    assert r["lift_tested"] == sum(s["lift_tested"] for s in rows) and r["held"] == sum(s["held"] for s in rows)
+    assert r["sampled"] == 16
+    if r["lift_tested"]:
+        assert r["success_rate"] == pytest.approx(r["held"] / r["lift_tested"])
+        lo, hi = r["success_ci95"]
+        assert lo <= r["success_rate"] <= hi
+    assert r["collision_rate"] == pytest.approx(1 - sum(s["collision_free"] for s in rows) / r["sampled"])
+    assert r["raw_rate"] == pytest.approx(r["held"] / r["sampled"])
