@@ -17,7 +17,7 @@ from kinflow.core import GraspSet
 from kinflow.core._dataset import Dataset, DatasetError
 
 ARGS = ["--gripper", "franka", "--scenes", "2", "--quick", "--candidates", "12", "--resolution", "96",
-        "--points", "2000", "--seed", "3"]
+        "--points", "2000", "--seed", "3", "--keep", "1500", "--test-fraction", "0.1"]
 
 
 def kinflow(*args, env_extra=None, timeout=900, check=True):
