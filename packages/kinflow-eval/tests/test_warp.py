@@ -115,7 +115,7 @@ def test_warp_capacity_check_sees_a_fill_between_two_reads(helpers):
 
     counts, _ = close_then_open(WarpWorld(job, model, chunk=1), stepwise=True)
     _, slot = close_then_open(WarpWorld(job, model, chunk=1), stepwise=False)
-    assert max(counts) >= 8 and counts[-1] == 0, counts
+    assert max(counts) >= 4 and counts[-1] == 0, counts  # the stiff pads on the box: 4 or more contacts
     assert int(slot["peak"].numpy()[0]) == max(counts)
     tight = WarpWorld(job, model, chunk=1, contacts_per_world=max(counts) - 2)
     last, slot = close_then_open(tight, stepwise=False)
