@@ -30,6 +30,15 @@ FORMAT = "kinflow-dataset"
 VERSION = 1
 
 
+def merge_reasons(into: dict, more: dict) -> dict:
+    """Add yields' stage -> reason -> count mappings into ``into`` (in place; returns it)."""
+    for stage, counts in (more or {}).items():
+        dst = into.setdefault(stage, {})
+        for r, n in (counts or {}).items():
+            dst[r] = dst.get(r, 0) + int(n)
+    return into
+
+
 class DatasetError(KinflowError, ValueError):
     """A dataset folder or one of its files is missing, corrupt or inconsistent."""
 
@@ -257,11 +266,7 @@ class Dataset:
                 if isinstance(v, (int, float)):
                     per[g][k] += v
                 elif k == "reasons" and isinstance(v, dict):
-                    dst = per[g].setdefault("reasons", {})
-                    for stage, counts in v.items():
-                        for r, n in (counts or {}).items():
-                            dst.setdefault(stage, {})
-                            dst[stage][r] = dst[stage].get(r, 0) + int(n)
+                    merge_reasons(per[g].setdefault("reasons", {}), v)
         splits = defaultdict(int)
         for e in self._scenes.values():
             splits[e["split"]] += 1

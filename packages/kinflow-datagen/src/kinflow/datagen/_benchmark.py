@@ -10,6 +10,8 @@ and the raw rate (held / sampled).
 from __future__ import annotations
 
 import json
+import os
+import platform
 import time
 from pathlib import Path
 
@@ -30,7 +32,7 @@ def _sample_scene(net, tcfg, gripper: str, scene, cloud, *, target: int, batch: 
     sampler = make_sampler(net, gripper, n=batch, flow=tcfg.flow, dummy=tcfg.dummy, collision_guidance=guidance,
                            table_height=scene.table.height if scene.table is not None else None)
     pts = jax.numpy.asarray(cloud.points)
-    sets, free, cols = [], [], []
+    sets, cols = [], []
     n_free = 0
     for r in range(max_rounds):
         state = sampler(pts, jax.random.PRNGKey(seed * 1000 + r))
@@ -109,11 +111,9 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
                    "success_ci95": [sr.low, sr.high], "raw_rate": held_all / max(sampled, 1), "sampled": sampled,
                    "collision_rate": cr.rate, "njd": njd if njd is None or np.isfinite(njd) else None,
                    "seconds": time.perf_counter() - t0}
-    import platform
-
     report = {"checkpoint": str(checkpoint), "data": str(data), "split": split, "protocol": "quick" if quick else "reference",
               "target_collision_free": target, "batch": batch, "max_rounds": max_rounds, "seed": seed,
-              "backend": backend, "machine": f"{platform.machine()}, {__import__('os').cpu_count()} cores",
+              "backend": backend, "machine": f"{platform.machine()}, {os.cpu_count()} cores",
               "train_step": meta.get("step") if isinstance(meta, dict) else None,
               "seconds": time.perf_counter() - t_all, "grippers": rows, "scenes": per_scene}
     atomic_write_bytes(out / "benchmark.json", json.dumps(report, indent=1).encode())

@@ -24,7 +24,7 @@ from ._contact_matching import (
     open_until_clear,
     sample_contact_matching_many,
 )
-from kinflow.core._dataset import Layout
+from kinflow.core._dataset import Layout, merge_reasons
 from ._geometry import collision_meshes, visual_mesh
 from ._gripper_frame import is_parallel_jaw
 
@@ -336,15 +336,6 @@ def _collision_reasons(col) -> dict[str, int]:
             key = f"{col.vocabulary[col.reason_ids[i]]}/{_KINDS.get(int(hit), 'unknown')}"
             out[key] = out.get(key, 0) + 1
     return out
-
-
-def merge_reasons(into: dict, more: dict) -> dict:
-    """Add stage -> reason -> count mappings (in place; returns ``into``)."""
-    for stage, counts in (more or {}).items():
-        dst = into.setdefault(stage, {})
-        for r, n in counts.items():
-            dst[r] = dst.get(r, 0) + int(n)
-    return into
 
 
 def _object_job(gripper: str, objs: list[ObjectSpec], cfg: GraspDataConfig, base_dir,
