@@ -31,6 +31,11 @@ def test_grippers_list_shows_every_registered_gripper(capsys):
     for name in gripper_names():
         assert name in out
     assert "kinflow-grippers" in out
+    assert "spec version" in out and "package version" in out
+    from kinflow.core import registry
+
+    franka = next(line for line in out.splitlines() if "franka" in line)
+    assert registry.get("franka").version in franka and registry.provider("franka").version in franka
 
 
 def test_grippers_show(capsys):

@@ -41,6 +41,7 @@ BY_TEST = {
     ("demo",): ["tests/test_demo.py::test_demo_writes_a_complete_report"],
     ("datagen",): ["packages/kinflow-datagen/tests/test_grasp_data.py::reference_dataset"],
     ("benchmark",): ["tests/test_benchmark.py::test_benchmark_cli_writes_the_table"],
+    ("grippers", "check"): ["packages/kinflow-datagen/tests/test_check.py::test_cli_passes_a_builtin_and_fails_a_broken_file"],
     ("scenes", "generate"): ["packages/kinflow-datagen/tests/test_cli.py::test_generate_then_resume"],
     ("scenes", "render"): ["packages/kinflow-datagen/tests/test_cli.py::test_render_writes_a_png"],
     ("eval", "run"): ["packages/kinflow-eval/tests/test_cli.py::test_eval_run_writes_the_report",

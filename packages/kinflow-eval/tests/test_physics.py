@@ -6,9 +6,10 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from kinflow.core import GraspSet, ObjectSpec, PlacedObject, Pose, PrimitiveGeom, SceneSpec, kinematics, registry
+from kinflow.core import GraspSet, ObjectSpec, PlacedObject, Pose, PrimitiveGeom, SceneSpec, registry
 from kinflow.eval import EvalConfig, impulse_test
 from kinflow.eval._mjcf import gripper_model
+from kinflow.eval._probe import box_between_fingers, close_on
 from kinflow.eval._scene_mjcf import scene_model
 from kinflow.eval._world import sim_options
 from kinflow_testing import gripper_names
@@ -16,66 +17,14 @@ from kinflow_testing import gripper_names
 FRANKA_SQUEEZE = (15.0, 16.0)  # N per finger, the reference's hand closing on a 0.3 kg box
 
 
-def _contact_points(spec, q) -> np.ndarray:
-    kin = kinematics(spec)
-    links = np.array([kin.link_index(c.link) for c in spec.contacts])
-    local = np.array([c.point for c in spec.contacts])
-    return np.asarray(kin.points(np.asarray(q, np.float32), links, local), dtype=float)
-
-
 def _box_between_fingers(spec, mass=0.3, at=0.5):
-    """A cube centred among the contact candidates at the configuration a fraction ``at`` of the
-    way from open to closed, its faces at their mean distance there, shrunk until no gripper geom
-    touches it at ``q_open``; returns (object, pose) for the base at the origin."""
-    q_at = spec.q_open + at * (spec.q_closed - spec.q_open)
-    p_at = _contact_points(spec, q_at)
-    centre = p_at.mean(axis=0)
-    half = float(np.linalg.norm(p_at - centre, axis=1).mean())
-    for _ in range(20):
-        box = ObjectSpec(id="box", source="test", primitives=[PrimitiveGeom(kind="box", size=(half,) * 3)], mass=mass)
-        model, h = scene_model(None, spec, objects=[(box, Pose(pos=tuple(centre)))])
-        data = mujoco.MjData(model)
-        h.gripper.set_pose(model, data, np.eye(4), spec.q_open)
-        mujoco.mj_forward(model, data)
-        if not any(int(data.contact[i].geom1) in h.geom_ids[0] or int(data.contact[i].geom2) in h.geom_ids[0]
-                   for i in range(data.ncon)):
-            return box, Pose(pos=tuple(centre))
-        half *= 0.85
-    raise AssertionError(f"{spec.name}: no box fits between the open fingers")
+    obj, pose, _ = box_between_fingers(spec, mass=mass, at=at)
+    return obj, pose
 
 
-def _close(spec, obj, pose, cfg=EvalConfig(), every=10):
-    """Close from q_open on ``obj`` in the judge's zero-gravity world; the deepest gripper-object
-    penetration over the close (sampled every ``every`` steps), the penetration when the close ends
-    (where the impulse test starts) and the normal force per gripper body then."""
-    model, h = scene_model(None, spec, objects=[(obj, pose)], options=sim_options(cfg, gravity=False))
-    data = mujoco.MjData(model)
-    g = h.gripper
-    g.set_pose(model, data, np.eye(4), spec.q_open)
-    mujoco.mj_forward(model, data)
-    g.set_targets(data, spec.q_closed)
-    og, gg = set(h.geom_ids[0].tolist()), set(g.geom_ids.tolist())
-    deepest = final = 0.0
-    for _ in range(max(spec.motion.close_steps // every, 1)):
-        mujoco.mj_step(model, data, every)
-        final = 0.0
-        for i in range(data.ncon):
-            c = data.contact[i]
-            if {int(c.geom1), int(c.geom2)} & og and {int(c.geom1), int(c.geom2)} & gg:
-                final = max(final, -float(c.dist))
-        deepest = max(deepest, final)
-    force: dict[str, float] = {}
-    f6 = np.zeros(6)
-    for i in range(data.ncon):
-        c = data.contact[i]
-        pair = (int(c.geom1), int(c.geom2))
-        gid = pair[0] if pair[0] in gg else pair[1] if pair[1] in gg else None
-        if gid is None or not set(pair) & og:
-            continue
-        mujoco.mj_contactForce(model, data, i, f6)
-        body = model.body(model.geom_bodyid[gid]).name
-        force[body] = force.get(body, 0.0) + float(f6[0])
-    return deepest, final, force
+def _close(spec, obj, pose, cfg=EvalConfig()):
+    p = close_on(spec, obj, pose, cfg)
+    return p.deepest, p.final, p.force
 
 
 @pytest.mark.parametrize("name", gripper_names())

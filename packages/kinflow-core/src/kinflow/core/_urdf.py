@@ -29,6 +29,7 @@ class Primitive:
     kind: Literal["box", "sphere", "capsule"]
     size: tuple[float, ...]
     T_link_geom: np.ndarray  # (4, 4)
+    name: str = ""  # the URDF <collision name=...>, when it has one
 
 
 @dataclasses.dataclass(frozen=True)
@@ -99,16 +100,16 @@ def _primitive(source: str, link: str, i: int, collision) -> Primitive:
         size = tuple(float(s) / 2 for s in np.asarray(g.box.size, dtype=float))
         if len(size) != 3 or min(size) <= 0:
             raise GripperSpecError(source, field, f"box size must be 3 positive numbers, got {g.box.size}")
-        return Primitive(link, "box", size, T)
+        return Primitive(link, "box", size, T, collision.name or "")
     if g.sphere is not None:
         if g.sphere.radius <= 0:
             raise GripperSpecError(source, field, "sphere radius must be positive")
-        return Primitive(link, "sphere", (float(g.sphere.radius),), T)
+        return Primitive(link, "sphere", (float(g.sphere.radius),), T, collision.name or "")
     if g.cylinder is not None:
         r, length = float(g.cylinder.radius), float(g.cylinder.length)
         if r <= 0 or length <= 0:
             raise GripperSpecError(source, field, "cylinder radius and length must be positive")
-        return Primitive(link, "capsule", (r, max(length / 2 - r, 0.0)), T)
+        return Primitive(link, "capsule", (r, max(length / 2 - r, 0.0)), T, collision.name or "")
     raise GripperSpecError(
         source, field, "only box, sphere and cylinder collision geometry is supported (no meshes)"
     )

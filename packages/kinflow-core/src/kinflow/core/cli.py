@@ -46,15 +46,16 @@ def _root(debug: bool = typer.Option(False, "--debug", help="Show full traceback
 # ---------------------------------------------------------------------------------- grippers
 @grippers_app.command("list")
 def grippers_list() -> None:
-    """List the registered grippers with their DoF and providing package."""
+    """List the registered grippers: DoF, spec version, and the package (and its version) providing each."""
     from . import registry
 
     table = Table(title="kinflow grippers")
-    for col in ("name", "DoF", "contacts", "package", "version", "description"):
+    for col in ("name", "DoF", "contacts", "spec version", "package", "package version", "description"):
         table.add_column(col)
     for spec in registry.all():
         prov = registry.provider(spec.name)
-        table.add_row(spec.name, str(spec.n_dofs), str(len(spec.contacts)), prov.distribution, prov.version, spec.description)
+        table.add_row(spec.name, str(spec.n_dofs), str(len(spec.contacts)), spec.version, prov.distribution, prov.version,
+                      spec.description)
     console.print(table)
     for f in registry.failures():
         err_console.print(f"[yellow]skipped plugin[/] {f.provider}: {f.reason}")

@@ -21,6 +21,9 @@ def kinflow_commands(app: typer.Typer) -> None:
     app.command("demo")(demo)
     app.command("benchmark")(benchmark)
     app.add_typer(data_app, name="data")
+    for group in app.registered_groups:  # the core CLI's `kinflow grippers` group gets the doctor
+        if group.name == "grippers":
+            group.typer_instance.command("check")(grippers_check)
 
 
 def _grippers(arg: str) -> list[str]:
@@ -357,3 +360,49 @@ def benchmark(
 
     console.print(markdown(report))
     console.print(f"[green]benchmark[/]: {out}/benchmark.md  (run log: {log.path})")
+
+
+def grippers_check(
+    name: str = typer.Argument(..., help="a registered gripper, or a gripper spec file (.yaml / .json)"),
+    candidates: int = typer.Option(32, "--candidates", help="sampler candidates judged on a 5 cm box (0: skip)"),
+    seed: int = typer.Option(0, "--seed"),
+    json_out: Optional[Path] = typer.Option(None, "--json", help="also write the findings to this JSON file"),
+) -> None:
+    """The plugin author's doctor: spec and URDF, kinematics, nothing in front of the pads, closing on a
+    0.3 kg box (contact, penetration, squeeze force), sampler candidates judged; exit 1 on a failure."""
+    from rich.table import Table
+
+    from kinflow.core import GripperSpec, registry
+    from kinflow.core.cli import console, run_log
+
+    from ._check import as_json, check_gripper
+
+    path = Path(name)
+    if path.suffix.lower() in (".yaml", ".yml", ".json"):
+        spec = GripperSpec.from_file(path)
+    else:
+        spec = registry.get(name)
+    spec.tree  # the URDF loads (a clear error naming the file otherwise)
+    with run_log("grippers-check", {"gripper": spec.name, "source": spec.source, "candidates": candidates, "seed": seed}) as log, \
+            console.status(f"checking {spec.name}") as status:
+        findings = check_gripper(spec, candidates=candidates, seed=seed,
+                                 on_check=lambda c: status.update(f"checking {spec.name}: {c}"))
+        report = as_json(spec, findings)
+        log.event("check", f"{spec.name}: {'ok' if report['ok'] else 'failed'}", **report)
+    style = {"ok": "green", "warn": "yellow", "fail": "red"}
+    table = Table(title=f"kinflow grippers check {spec.name} ({spec.version}, {spec.source})")
+    for col in ("check", "result", "measured"):
+        table.add_column(col, overflow="fold")
+    for f in findings:
+        table.add_row(f.check, f"[{style[f.status]}]{f.status}[/]", f.detail)
+    console.print(table)
+    for f in findings:
+        if f.status != "ok" and f.hint:
+            console.print(f"[{style[f.status]}]{f.check}[/]: {f.hint}", highlight=False)
+    if json_out is not None:
+        atomic_write_bytes(json_out, json.dumps(report, indent=1).encode())
+    n_fail = sum(f.status == "fail" for f in findings)
+    console.print(f"[{'red' if n_fail else 'green'}]{spec.name}: {n_fail} failed, "
+                  f"{sum(f.status == 'warn' for f in findings)} warnings, {sum(f.status == 'ok' for f in findings)} ok[/]")
+    if n_fail:
+        raise typer.Exit(1)
