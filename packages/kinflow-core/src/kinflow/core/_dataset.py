@@ -23,8 +23,12 @@ from typing import Iterator
 
 import numpy as np
 
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
 from ._errors import KinflowError
-from ._scene import GraspSet, SceneSpec, atomic_write_bytes
+from ._scene import GraspSet, SceneSpec, atomic_write_bytes, outside
 
 FORMAT = "kinflow-dataset"
 VERSION = 1
@@ -141,14 +145,58 @@ def write_manifest(root: str | Path, *, config: dict, grippers: dict[str, str], 
         entries.append({"id": sid, "split": split_of(sid, test_fraction), "files": {k: lay.rel(p) for k, p in files.items()}})
     for p in sorted((lay.root / "objects").glob("*/*.npz")):
         sums[lay.rel(p)] = sha256_of(p)
+    # what the units depend on besides their own files: the settings, and the meshes the scenes name
+    extra = [lay.root / "datagen.json", lay.scenes_dir / "generate.json"]
+    extra += sorted(p for p in (lay.scenes_dir / "objects").rglob("*") if p.is_file() and not p.name.endswith(".partial"))
+    for p in extra:
+        if p.is_file():
+            sums[lay.rel(p)] = sha256_of(p)
     manifest = {"format": FORMAT, "version": VERSION, "written": time.strftime("%Y-%m-%dT%H:%M:%S"), "config": config,
                 "grippers": grippers, "test_fraction": test_fraction, "scenes": entries, "checksums": sums, "yields": yields}
     atomic_write_bytes(lay.manifest, json.dumps(manifest, indent=1, sort_keys=True).encode())
     return manifest
 
 
+class _ManifestScene(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    id: str = Field(pattern=r"^[A-Za-z0-9_.\-]+$")
+    split: Literal["train", "test"]
+    files: dict[str, str]
+
+    @model_validator(mode="after")
+    def _has_scene(self):
+        if "scene" not in self.files:
+            raise ValueError("needs a 'scene' file")
+        return self
+
+
+class _Manifest(BaseModel):
+    """The manifest's schema (docs/dataset.md); unknown top-level keys are kept for newer writers."""
+
+    model_config = ConfigDict(extra="allow", allow_inf_nan=False)
+    format: str
+    version: int
+    written: str = ""
+    config: dict = {}
+    grippers: dict[str, str]
+    test_fraction: float = Field(ge=0, le=1)
+    scenes: list[_ManifestScene]
+    checksums: dict[str, str]
+    yields: dict[str, dict] = {}
+
+
+def _manifest_error(path: Path, exc: ValidationError) -> "DatasetError":
+    err = exc.errors()[0]
+    field = ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in err["loc"]).replace(".[", "[")
+    more = f" (+{len(exc.errors()) - 1} more)" if len(exc.errors()) > 1 else ""
+    return DatasetError(f"{path}: field '{field}': {err['msg']}{more}")
+
+
 class Dataset:
-    """Read a kinflow dataset folder."""
+    """Read a kinflow dataset folder.
+
+    Every path the manifest or a scene names must stay inside the folder (relative, no ``..``, no
+    symbolic link out); meshes are checked against their stored sha256 when a scene is loaded."""
 
     def __init__(self, root: str | Path):
         self.layout = Layout(root)
@@ -164,7 +212,25 @@ class Dataset:
             raise DatasetError(f"{path}: field 'format' is {self.manifest.get('format')!r}, expected {FORMAT!r}")
         if self.manifest.get("version") != VERSION:
             raise DatasetError(f"{path}: field 'version' is {self.manifest.get('version')!r}, this reader reads {VERSION}")
+        try:
+            _Manifest.model_validate(self.manifest)
+        except ValidationError as exc:
+            raise _manifest_error(path, exc) from None
+        for i, e in enumerate(self.manifest["scenes"]):
+            for key, rel in e["files"].items():
+                self._inside(rel, f"scenes[{i}].files.{key}")
+        for rel in self.manifest["checksums"]:
+            self._inside(rel, f"checksums.{rel}")
         self._scenes = {e["id"]: e for e in self.manifest["scenes"]}
+        if len(self._scenes) != len(self.manifest["scenes"]):
+            raise DatasetError(f"{path}: field 'scenes': a scene id is listed twice")
+        self._hashes: dict = {}
+
+    def _inside(self, rel: str, field: str) -> Path:
+        why = outside(self.root, rel)
+        if why:
+            raise DatasetError(f"{self.layout.manifest}: field '{field}': {why}")
+        return self.root / rel
 
     @property
     def grippers(self) -> list[str]:
@@ -174,7 +240,8 @@ class Dataset:
         return [s for s, e in self._scenes.items() if split is None or e["split"] == split]
 
     def scene(self, sid: str) -> SceneSpec:
-        return SceneSpec.load(self.root / self._entry(sid)["files"]["scene"])
+        """The scene, its mesh paths checked to stay in the dataset and its meshes against their sha256."""
+        return SceneSpec.load(self.root / self._entry(sid)["files"]["scene"], root=self.root, hashes=self._hashes)
 
     def cloud(self, sid: str) -> "CloudArrays":
         """The scene's point cloud arrays (``points``, ``normals``, ``object_index``)."""
@@ -273,7 +340,8 @@ class Dataset:
         return {"scenes": len(self._scenes), "splits": dict(splits), "grippers": {g: dict(v) for g, v in sorted(per.items())}}
 
     def verify(self) -> list[str]:
-        """Problems found (empty when intact): missing files, checksum mismatches, unreadable files."""
+        """Problems found (empty when intact): missing files, checksum mismatches, unreadable files,
+        meshes that do not match their scene's sha256, yields that differ from their unit's file."""
         problems = []
         for rel, digest in sorted(self.manifest["checksums"].items()):
             p = self.root / rel
@@ -286,12 +354,29 @@ class Dataset:
             try:
                 if rel.endswith(".cloud.npz"):
                     load_cloud(p)
-                elif rel.startswith("scenes/") and rel.endswith(".json"):
-                    SceneSpec.load(p)
+                elif rel.startswith("scenes/") and rel.endswith(".json") and rel != "scenes/generate.json":
+                    SceneSpec.load(p, root=self.root, hashes=self._hashes)
                 elif rel.startswith(("grasps/", "objects/")) and rel.endswith(".npz"):
                     GraspSet.load(p)
                 elif rel.endswith(".json"):
                     json.loads(p.read_text())
             except (KinflowError, ValueError, zipfile.BadZipFile) as exc:
                 problems.append(f"{p}: unreadable ({exc})")
+        sums = self.manifest["checksums"]
+        for sid, e in self._scenes.items():
+            for key, rel in e["files"].items():
+                if rel not in sums:
+                    problems.append(f"{self.root / rel}: scene '{sid}' file '{key}' has no checksum in the manifest")
+        for key, y in sorted(self.manifest["yields"].items()):
+            sid, _, g = key.rpartition("/")
+            rel = self._scenes.get(sid, {}).get("files", {}).get(f"yields/{g}")
+            if rel is None:
+                problems.append(f"{self.layout.manifest}: field 'yields.{key}': no such scene unit")
+                continue
+            try:
+                on_disk = json.loads((self.root / rel).read_text())
+            except (OSError, ValueError):
+                continue  # already reported above
+            if on_disk != y:
+                problems.append(f"{self.layout.manifest}: field 'yields.{key}' differs from {self.root / rel}")
         return problems

@@ -28,7 +28,7 @@ class SchemaError(KinflowError, ValueError):
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 def _validate(cls, data, source):
@@ -148,7 +148,10 @@ class SceneSpec(_Model):
         return atomic_write_bytes(path, self.model_dump_json(indent=1).encode())
 
     @classmethod
-    def load(cls, path: str | Path) -> "SceneSpec":
+    def load(cls, path: str | Path, *, root: str | Path | None = None, hashes: dict | None = None) -> "SceneSpec":
+        """Read a scene JSON. With ``root`` (a dataset or scene folder from elsewhere), every mesh path
+        must be relative and stay inside ``root``, and meshes with a stored ``sha256`` must match it
+        (``hashes``: a cache of digests already checked, path -> digest)."""
         path = Path(path)
         try:
             data = json.loads(path.read_text())
@@ -156,7 +159,67 @@ class SceneSpec(_Model):
             raise SchemaError(path, None, "scene file not found") from None
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise SchemaError(path, None, f"not valid JSON ({exc})") from None
-        return _validate(cls, data, path)
+        scene = _validate(cls, data, path)
+        if root is not None:
+            check_meshes(scene, path, Path(root), hashes)
+        return scene
+
+
+def folder_root(path: str | Path) -> Path | None:
+    """The kinflow folder a scene file belongs to (the nearest of its folder and the one above that
+    holds a dataset ``manifest.json`` or a scenes ``generate.json``), None for a scene on its own:
+    paths in a kinflow folder must stay inside it, a hand-written scene may name any mesh."""
+    here = Path(path).resolve().parent
+    for d in (here, here.parent):
+        if (d / "manifest.json").is_file() or (d / "generate.json").is_file():
+            return d
+    return None
+
+
+def outside(root: Path, rel: str, base: Path | None = None) -> str:
+    """Why ``rel`` (relative to ``base``, default ``root``) does not name a file inside ``root``; ""
+    when it does. Refused: absolute paths, ``..`` components, and paths that resolve outside
+    ``root`` through a symbolic link."""
+    from pathlib import PurePosixPath, PureWindowsPath
+
+    if not rel:
+        return "empty path"
+    if PurePosixPath(rel).is_absolute() or PureWindowsPath(rel).is_absolute() or rel.startswith("~"):
+        return f"absolute path '{rel}' (paths here are relative to {root})"
+    if ".." in PurePosixPath(rel.replace("\\", "/")).parts:
+        return f"path '{rel}' leaves {root} ('..')"
+    full = (base or root) / rel
+    real, top = full.resolve(), root.resolve()
+    if real != top and top not in real.parents:
+        return f"path '{rel}' resolves to {real}, outside {root} (a symbolic link?)"
+    return ""
+
+
+def check_meshes(scene: "SceneSpec", path: Path, root: Path, hashes: dict | None = None) -> None:
+    """Mesh paths of ``scene`` (read from ``path``) stay inside ``root``; stored digests match."""
+    import hashlib
+
+    for i, placed in enumerate(scene.objects):
+        refs = ([("visual", placed.object.visual)] if placed.object.visual is not None else []) + \
+            [(f"collision[{k}]", r) for k, r in enumerate(placed.object.collision)]
+        for name, ref in refs:
+            field = f"objects[{i}].object.{name}.path"
+            why = outside(root, ref.path, path.parent)
+            if why:
+                raise SchemaError(path, field, why)
+            if ref.sha256 is None:
+                continue
+            f = ref.resolve(path.parent)
+            if not f.is_file():
+                raise SchemaError(path, field, f"mesh file {f} not found")
+            key = (str(f), f.stat().st_size, f.stat().st_mtime_ns)
+            digest = hashes.get(key) if hashes is not None else None
+            if digest is None:
+                digest = hashlib.sha256(f.read_bytes()).hexdigest()
+                if hashes is not None:
+                    hashes[key] = digest
+            if digest != ref.sha256:
+                raise SchemaError(path, field, f"mesh file {f} does not match its sha256 (corrupted or replaced)")
 
 
 class GraspSet:

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ._errors import KinflowError
-from ._scene import GraspSet, SceneSpec
+from ._scene import GraspSet, SceneSpec, folder_root
 
 LABEL_COLOURS = {1: (44, 160, 44), 0: (214, 39, 40), -1: (127, 140, 170)}  # held, failed, unknown
 LABEL_NAMES = {1: "held", 0: "failed", -1: "unknown"}
@@ -137,7 +137,7 @@ def _load_scene(path: Path) -> SceneSpec:
     if isinstance(raw, dict) and "objects" not in raw and "id" in raw:
         obj = _validate(ObjectSpec, raw, path)
         return SceneSpec(id=obj.id, objects=[PlacedObject(object=obj, pose={})])
-    return SceneSpec.load(path)
+    return SceneSpec.load(path, root=folder_root(path))
 
 
 def _load_files(grasps: Path | None, scene: Path | None, cloud: Path | None, title: str) -> ViewData:

@@ -11,6 +11,7 @@ from typing import Annotated, Optional
 import numpy as np
 import typer
 from kinflow.core import SceneSpec, atomic_write_bytes, hookimpl
+from kinflow.core._scene import folder_root
 
 scenes_app = typer.Typer(help="Generate and look at cluttered tabletop scenes.", no_args_is_help=True)
 
@@ -193,7 +194,7 @@ def render(
     from ._pointcloud import PointCloud
     from ._render import render_scene
 
-    spec = SceneSpec.load(scene)
+    spec = SceneSpec.load(scene, root=folder_root(scene))
     out = out or scene.with_suffix(".png")
     cloud = cloud or scene.with_name(f"{scene.stem}.cloud.npz")
     with run_log("scenes-render", {"scene": str(scene), "out": str(out), "cloud": str(cloud)}) as log:

@@ -28,7 +28,9 @@ def load_target(path: Path):
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise SchemaError(path, None, f"not valid JSON ({exc})") from None
     if isinstance(data, dict) and "objects" in data:
-        return SceneSpec.load(path)
+        from kinflow.core._scene import folder_root
+
+        return SceneSpec.load(path, root=folder_root(path))
     return _validate(ObjectSpec, data, path)
 
 

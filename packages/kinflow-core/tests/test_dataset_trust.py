@@ -1,0 +1,156 @@
+"""A dataset from elsewhere is read only inside its folder: paths in the manifest and in scenes stay
+inside, meshes match their stored digests, the manifest is validated, verify covers every file the
+dataset depends on and every cross-reference; non-finite values are refused with file and field."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from kinflow_testing import toy_dataset
+
+from kinflow.core import SceneSpec, SchemaError, write_manifest
+from kinflow.core._dataset import Dataset, DatasetError
+
+TETRA = "v 0 0 0\nv 0.02 0 0\nv 0 0.02 0\nv 0 0 0.02\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"
+
+
+@pytest.fixture()
+def ds(tmp_path) -> Path:
+    """The toy dataset, its box given a visual mesh bundled under scenes/objects/ (with its sha256)."""
+    root = toy_dataset(tmp_path / "data", n_grasps=8, n_points=256)
+    mesh = root / "scenes" / "objects" / "box" / "visual.obj"
+    mesh.parent.mkdir(parents=True)
+    mesh.write_text(TETRA)
+    scene = root / "scenes" / "scene_000000.json"
+    d = json.loads(scene.read_text())
+    d["objects"][0]["object"]["visual"] = {"path": "objects/box/visual.obj",
+                                           "sha256": hashlib.sha256(TETRA.encode()).hexdigest()}
+    scene.write_text(json.dumps(d))
+    write_manifest(root, config={"toy": True}, grippers={"franka": "1.0.0"}, test_fraction=0.0)
+    return root
+
+
+def _edit(path: Path, fn) -> None:
+    d = json.loads(path.read_text())
+    fn(d)
+    path.write_text(json.dumps(d))
+
+
+def _kinflow(*args):
+    return subprocess.run([sys.executable, "-m", "kinflow.core.cli", *args], capture_output=True, text=True, timeout=300)
+
+
+def test_an_intact_dataset_verifies_and_checksums_its_meshes_and_settings(ds):
+    d = Dataset(ds)
+    assert d.verify() == []
+    assert "scenes/objects/box/visual.obj" in d.manifest["checksums"]
+    assert d.scene("scene_000000").objects[0].object.visual.path == "objects/box/visual.obj"
+
+
+@pytest.mark.parametrize("path, why", [("../outside.cloud.npz", "leaves"), ("/etc/passwd", "absolute path")])
+def test_manifest_paths_must_stay_inside(ds, path, why):
+    _edit(ds / "manifest.json", lambda m: m["scenes"][0]["files"].update(cloud=path))
+    with pytest.raises(DatasetError) as info:
+        Dataset(ds)
+    msg = str(info.value)
+    assert str(ds / "manifest.json") in msg and "scenes[0].files.cloud" in msg and why in msg
+
+
+def test_a_checksummed_path_outside_is_refused(ds):
+    _edit(ds / "manifest.json", lambda m: m["checksums"].update({"/etc/passwd": "0" * 64}))
+    with pytest.raises(DatasetError, match="absolute path '/etc/passwd'"):
+        Dataset(ds)
+
+
+def test_a_symlink_out_of_the_folder_is_refused(ds, tmp_path):
+    outside = tmp_path / "elsewhere.npz"
+    outside.write_bytes((ds / "scenes" / "scene_000000.cloud.npz").read_bytes())
+    (ds / "scenes" / "link.cloud.npz").symlink_to(outside)
+    _edit(ds / "manifest.json", lambda m: m["scenes"][0]["files"].update(cloud="scenes/link.cloud.npz"))
+    with pytest.raises(DatasetError, match="outside .* symbolic link"):
+        Dataset(ds)
+
+
+@pytest.mark.parametrize("path", ["../../../etc/hosts", "/etc/hosts"])
+def test_scene_mesh_paths_must_stay_inside(ds, path):
+    _edit(ds / "scenes" / "scene_000000.json", lambda d: d["objects"][0]["object"]["visual"].update(path=path))
+    with pytest.raises(SchemaError) as info:
+        Dataset(ds).scene("scene_000000")
+    assert info.value.field == "objects[0].object.visual.path" and str(ds / "scenes" / "scene_000000.json") in str(info.value)
+
+
+def test_a_replaced_mesh_is_refused_when_loaded_and_named_by_verify(ds):
+    (ds / "scenes" / "objects" / "box" / "visual.obj").write_text(TETRA[: len(TETRA) // 2])  # truncated
+    with pytest.raises(SchemaError, match="does not match its sha256"):
+        Dataset(ds).scene("scene_000000")
+    problems = Dataset(ds).verify()
+    assert any("visual.obj: checksum mismatch" in p for p in problems), problems
+    p = _kinflow("data", "verify", str(ds))
+    assert p.returncode == 1 and "visual.obj" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_tampered_manifest_yields_are_found(ds):
+    _edit(ds / "manifest.json", lambda m: m["yields"]["scene_000000/franka"].update(held=10_000))
+    problems = Dataset(ds).verify()
+    assert any("yields.scene_000000/franka' differs" in p for p in problems), problems
+
+
+@pytest.mark.parametrize("edit, field", [
+    (lambda m: m.pop("scenes"), "scenes"),
+    (lambda m: m.update(scenes={"a": 1}), "scenes"),
+    (lambda m: m["scenes"][0].pop("split"), "scenes[0].split"),
+    (lambda m: m["scenes"][0]["files"].pop("scene"), "scenes[0]"),
+    (lambda m: m.update(test_fraction=float("nan")), "test_fraction"),
+    (lambda m: m.update(checksums=[1, 2]), "checksums"),
+])
+def test_a_malformed_manifest_is_one_error_naming_the_field(ds, edit, field):
+    m = json.loads((ds / "manifest.json").read_text())
+    edit(m)
+    (ds / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(DatasetError) as info:
+        Dataset(ds)
+    assert f"field '{field}" in str(info.value) and str(ds / "manifest.json") in str(info.value)
+
+
+def test_cli_on_a_malformed_manifest_exits_2_without_a_traceback(ds):
+    _edit(ds / "manifest.json", lambda m: m.pop("scenes"))
+    for cmd in ("verify", "info"):
+        p = _kinflow("data", cmd, str(ds))
+        assert p.returncode == 2 and "field 'scenes'" in p.stderr and "Traceback" not in p.stderr, p.stderr
+
+
+@pytest.mark.parametrize("where, value", [("pos", [float("nan"), 0, 0]), ("quat_wxyz", [float("nan"), 0, 0, 1])])
+def test_non_finite_scene_values_are_refused_with_the_field(ds, where, value):
+    scene = ds / "scenes" / "scene_000000.json"
+    text = scene.read_text()
+    d = json.loads(text)
+    d["objects"][0]["pose"][where] = value
+    scene.write_text(json.dumps(d))  # NaN as JSON's NaN literal, which Python writes and reads
+    with pytest.raises(SchemaError) as info:
+        SceneSpec.load(scene)
+    assert info.value.field.startswith(f"objects[0].pose.{where}") and "finite" in str(info.value)
+
+
+def test_infinite_table_height_is_refused(ds):
+    scene = ds / "scenes" / "scene_000000.json"
+    _edit(scene, lambda d: d["table"].update(height=float("inf")))
+    with pytest.raises(SchemaError, match="table.height"):
+        SceneSpec.load(scene)
+
+
+def test_a_scene_file_in_a_kinflow_folder_keeps_its_meshes_inside(ds):
+    """`kinflow eval run --scene` / `scenes render` / `view` on a scene of a downloaded folder."""
+    from kinflow.core._scene import folder_root
+
+    scene = ds / "scenes" / "scene_000000.json"
+    assert folder_root(scene) == ds.resolve()
+    _edit(scene, lambda d: d["objects"][0]["object"]["visual"].update(path="../../../etc/hosts"))
+    with pytest.raises(SchemaError, match="leaves"):
+        SceneSpec.load(scene, root=folder_root(scene))
+    p = _kinflow("eval", "run", "--scene", str(scene), "--grasps", str(ds / "grasps" / "scene_000000" / "franka.npz"), "-o", str(ds.parent / "ev"))
+    assert p.returncode == 2 and "objects[0].object.visual.path" in p.stderr and "Traceback" not in p.stderr, p.stderr[-2000:]
