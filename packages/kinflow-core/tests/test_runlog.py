@@ -206,8 +206,26 @@ def test_killed_job_leaves_only_partial(tmp_path):
     log.event("stage", "started")  # events are flushed to disk
     assert [p.name for p in tmp_path.iterdir()] == [log.partial_path.name]
     with pytest.raises(RunLogError, match=r"\.partial.*did not finish"):
-        read_run(log.partial_path)
+        read_run(log.partial_path, partial=False)
     log.close()
+
+
+def test_a_killed_jobs_log_reads_up_to_its_last_flush(tmp_path):
+    import subprocess
+    import sys
+
+    code = ("import os, signal\nfrom kinflow.core._runlog import RunLog\n"
+            f"log = RunLog.create({str(tmp_path)!r}, 'train', {{'steps': 9}})\n"
+            "for s in range(3): log.log_metrics(s, loss=1.0 / (s + 1))\n"
+            "log.event('checkpoint', 'step 3')\n"
+            "for s in range(3, 6): log.log_metrics(s, loss=0.1)\n"  # not flushed yet: lost with the kill
+            "os.kill(os.getpid(), signal.SIGKILL)\n")
+    subprocess.run([sys.executable, "-c", code], timeout=120)
+    (partial,) = tmp_path.iterdir()
+    assert partial.name.endswith(".mcap.partial") and partial.stat().st_size > 0
+    rec = read_run(partial)
+    assert rec.metadata["status"] == "unfinished" and rec.config == {"steps": 9}
+    assert [m["step"] for m in rec.metrics] == [0, 1, 2] and rec.events[-1]["kind"] == "checkpoint"
 
 
 def test_directory_target_picks_timestamped_name(tmp_path, monkeypatch):

@@ -117,6 +117,20 @@ def test_verify_names_corrupt_and_truncated_files(reference_dataset, tmp_path):
     assert str(victim) in str(ei.value)
 
 
+def test_bad_options_are_refused_before_anything_is_written(tmp_path):
+    from typer.testing import CliRunner
+
+    from kinflow.core.cli import app, load_command_plugins
+
+    load_command_plugins()
+    root = tmp_path / "data"
+    for args, option in ((["--points", "0"], "--points"), (["--resolution", "0"], "--resolution"),
+                         (["--scenes", "0"], "--scenes"), (["--gripper", "dummy"], "--gripper")):
+        res = CliRunner().invoke(app, ["datagen", *args, "-o", str(root)])
+        assert res.exit_code == 2 and option in res.output, res.output
+        assert not root.exists(), f"{args}: wrote {list(root.rglob('*'))}"
+
+
 def test_not_a_dataset_is_one_clear_error(tmp_path):
     with pytest.raises(DatasetError, match="no manifest"):
         Dataset(tmp_path)
@@ -141,6 +155,26 @@ def test_resume_after_sigkill_gives_the_same_dataset(reference_dataset, tmp_path
     kinflow("datagen", *ARGS, "-o", str(root))
     assert kills >= 1
     assert not list(root.rglob("*.partial")), "a finished run leaves no temporaries"
+    assert content(root) == content(reference_dataset)
+
+
+def test_resume_redoes_damaged_files_and_removes_temporaries(reference_dataset, tmp_path):
+    """A resumed run reads back what it finds: truncated unit and cloud files are made again, the
+    temporaries of killed writers anywhere in the folder are removed; the result equals a clean run."""
+    import shutil
+
+    root = tmp_path / "copy"
+    shutil.copytree(reference_dataset, root)
+    sid = Dataset(root).scene_ids()[0]
+    for victim in (root / "grasps" / sid / "franka.npz", next((root / "objects").glob("*/franka.npz")),
+                   root / "scenes" / f"{sid}.cloud.npz"):
+        victim.write_bytes(victim.read_bytes()[:100])
+    for stale in (root / ".manifest.json.x1.partial", root / "grasps" / sid / ".franka.npz.x2.partial",
+                  next((root / "objects").glob("*")) / ".franka.json.x3.partial"):
+        stale.write_bytes(b"half")
+    p = kinflow("datagen", *ARGS, "-o", str(root))
+    assert "damaged" in p.stdout + p.stderr
+    assert not list(root.rglob("*.partial"))
     assert content(root) == content(reference_dataset)
 
 

@@ -125,6 +125,17 @@ def load_cloud(path: Path) -> CloudArrays:
     return CloudArrays(d["points"].astype(np.float32), d["normals"].astype(np.float32), d["object_index"].astype(np.int16))
 
 
+def remove_temporaries(root: str | Path) -> int:
+    """Delete the ``.*.partial`` temporaries that killed writers left anywhere in a dataset folder
+    (call before any writer starts); returns how many were removed."""
+    n = 0
+    for p in Path(root).rglob(".*.partial"):
+        if p.is_file():
+            p.unlink(missing_ok=True)
+            n += 1
+    return n
+
+
 def write_manifest(root: str | Path, *, config: dict, grippers: dict[str, str], test_fraction: float) -> dict:
     """Scan the folder's complete files, checksum them and write ``manifest.json`` (coordinator only)."""
     lay = Layout(root)

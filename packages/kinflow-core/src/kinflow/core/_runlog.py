@@ -3,8 +3,9 @@
 Every message is JSON with a ``jsonschema`` schema record; 3D content uses Foxglove's well-known
 schemas (``foxglove.FrameTransform``, ``foxglove.PointCloud``, ``foxglove.SceneUpdate``). Times are
 nanoseconds since the Unix epoch. A log is written to ``<name>.partial`` and renamed to ``<name>``
-on close, so a killed job leaves only a ``.partial`` file (no summary; ``mcap recover`` can
-salvage it) and never a half file under a finished log's name.
+on close, so a killed job leaves only a ``.partial`` file and never a half file under a finished
+log's name. Events, and metrics at least every few seconds, reach the disk as they are written, so
+``read_run(path, partial=True)`` reads a killed job's log up to its last flush.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ from ._so3 import matrix_to_quat_wxyz_np
 
 ENV_RUNS = "KINFLOW_RUNS"
 PARTIAL_SUFFIX = ".partial"
+FLUSH_EVERY_S = 5.0  # metrics reach the disk at least this often (events at once)
 PoseLike = Any  # (4, 4) T, ((3,) pos, (4,) quat_wxyz), or (3,) pos with identity rotation
 
 
@@ -476,6 +478,7 @@ class RunLog:
         self._writer: Writer | None = Writer(self._stream, enable_data_crcs=True)
         self._writer.start(profile="", library="kinflow")
         self.start_ns = time.time_ns()
+        self._flushed_ns = self.start_ns
         meta = {
             "command": command,
             "kinflow_versions": json.dumps(_kinflow_versions()),
@@ -489,7 +492,7 @@ class RunLog:
         }
         with self._lock:
             self._writer.add_metadata("kinflow.run", meta)
-        self._write("/run/config", "kinflow.RunConfig", config_json, self.start_ns)
+        self._write("/run/config", "kinflow.RunConfig", config_json, self.start_ns, flush=True)
 
     @classmethod
     def create(cls, target: str | Path | None, command: str, config: Any = None) -> RunLog:
@@ -538,8 +541,11 @@ class RunLog:
                 raise ValueError(f"RunLog: topic {topic} carries {registered}, not {schema}")
             t = time.time_ns() if log_time_ns is None else int(log_time_ns)
             self._writer.add_message(cid, log_time=t, data=data, publish_time=t)
-            if flush:
-                self._writer.flush()
+            now = time.time_ns()
+            if flush or now - self._flushed_ns > FLUSH_EVERY_S * 1e9:
+                self._writer.flush()  # closes the open chunk ...
+                self._stream.flush()  # ... and hands it to the OS: a killed job keeps it
+                self._flushed_ns = now
 
     def log_metrics(self, step: int, **values: Any) -> None:
         """Scalar (or array) metrics at ``step`` on ``/metrics``; NaN is stored as null."""
@@ -772,13 +778,22 @@ def decode_point_cloud(msg: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray |
     return pts, cols / 255.0 if dt["red"] == np.uint8 else cols.astype(float)
 
 
-def _parse(raw: bytes, path: Path) -> RunRecord:
+def _parse(raw: bytes, path: Path, partial: bool = False) -> RunRecord:
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     meta: dict[str, dict[str, str]] = {}
     msgs: dict[str, list[tuple[int, Any]]] = {}
     footer = data_end = None
-    for rec in StreamReader(io.BytesIO(raw), validate_crcs=True).records:
+    records = StreamReader(io.BytesIO(raw), validate_crcs=True).records
+    while True:
+        try:
+            rec = next(records)
+        except StopIteration:
+            break
+        except EndOfFile:
+            if not partial:
+                raise
+            break  # a killed job's log: everything up to its last flush
         if isinstance(rec, Schema):
             schemas[rec.id] = rec
         elif isinstance(rec, Channel):
@@ -792,7 +807,7 @@ def _parse(raw: bytes, path: Path) -> RunRecord:
             data_end = rec
         elif isinstance(rec, Footer):
             footer = rec
-    if data_end is None:  # RunLog always writes one; without it the data CRC went unchecked
+    if data_end is None and not partial:  # RunLog always writes one; without it the data CRC went unchecked
         raise ValueError("no DataEnd record")
     if footer is not None and footer.summary_start and footer.summary_crc:
         crc = zlib.crc32(raw[footer.summary_start : len(raw) - 12])  # up to summary_crc + magic
@@ -801,6 +816,8 @@ def _parse(raw: bytes, path: Path) -> RunRecord:
     for m in msgs.values():
         m.sort(key=lambda x: x[0])
     metadata: dict[str, Any] = {**meta.get("kinflow.run", {}), **meta.get("kinflow.run_end", {})}
+    if partial and "status" not in metadata:
+        metadata["status"] = "unfinished"
     if "kinflow_versions" in metadata:
         metadata["kinflow_versions"] = json.loads(metadata["kinflow_versions"])
     topics = {c.topic: schemas[c.schema_id].name if c.schema_id else "" for c in channels.values()}
@@ -808,19 +825,23 @@ def _parse(raw: bytes, path: Path) -> RunRecord:
     return RunRecord(path, metadata, topics, named, msgs)
 
 
-def read_run(path: str | Path) -> RunRecord:
-    """Read a finished run log, checking its CRCs.
+def read_run(path: str | Path, *, partial: bool | None = None) -> RunRecord:
+    """Read a run log, checking its CRCs.
 
     Args:
-        path: the ``.mcap`` file.
+        path: the ``.mcap`` file, or the ``.mcap.partial`` of a job that did not finish.
+        partial: read a log without its end (status ``unfinished``: the records up to the last
+            flush); default: when the name ends in ``.partial``.
     Returns:
         The :class:`RunRecord`.
     Raises:
         RunLogError: the file is missing, truncated, corrupt or not MCAP.
     """
     path = Path(path)
+    if partial is None:
+        partial = path.name.endswith(PARTIAL_SUFFIX)
     try:
-        return _parse(path.read_bytes(), path)
+        return _parse(path.read_bytes(), path, partial)
     except FileNotFoundError:
         raise RunLogError(path, "no such file") from None
     except EndOfFile as e:

@@ -10,7 +10,7 @@ from typing import Annotated, Optional
 
 import numpy as np
 import typer
-from kinflow.core import SceneSpec, atomic_write_bytes, hookimpl
+from kinflow.core import KinflowError, SceneSpec, atomic_write_bytes, hookimpl
 from kinflow.core._scene import folder_root
 
 scenes_app = typer.Typer(help="Generate and look at cluttered tabletop scenes.", no_args_is_help=True)
@@ -91,6 +91,26 @@ def _report(caught, log) -> None:
 
 
 @scenes_app.command("generate")
+def _reads_back(scene_path: Path, cloud_path: Path | None, log) -> bool:
+    """A finished scene of an earlier run is kept only if its files read back; damaged ones are redone."""
+    from kinflow.core.cli import console
+
+    from ._pointcloud import PointCloud
+
+    try:
+        SceneSpec.load(scene_path)
+        if cloud_path is not None:
+            PointCloud.load(cloud_path)
+        return True
+    except (OSError, ValueError, KinflowError) as exc:
+        log.event("warning", f"{scene_path.name}: damaged, generated again ({exc})")
+        console.print(f"[yellow]warning[/]: {scene_path.name} is damaged and is generated again ({exc})")
+        scene_path.unlink(missing_ok=True)
+        if cloud_path is not None:
+            cloud_path.unlink(missing_ok=True)
+        return False
+
+
 def generate(
     n: int = typer.Option(100, "--n", help="number of scenes"),
     objects: str = typer.Option("procedural", "--objects", help="'procedural' or a folder (YCB, GSO or meshes)"),
@@ -151,7 +171,7 @@ def generate(
         for i in range(start, start + n):
             name = f"scene_{i:06d}"
             scene_path, cloud_path = out / f"{name}.json", out / f"{name}.cloud.npz"
-            if scene_path.is_file() and (not cloud or cloud_path.is_file()):
+            if scene_path.is_file() and (not cloud or cloud_path.is_file()) and _reads_back(scene_path, cloud_path if cloud else None, log):
                 skipped += 1
                 bar.advance(task)
                 continue

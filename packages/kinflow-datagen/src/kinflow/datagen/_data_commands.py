@@ -31,28 +31,29 @@ def _grippers(arg: str) -> list[str]:
 
     names = [n for n in registry.names() if registry.get(n).n_dofs] if arg == "all" else [s.strip() for s in arg.split(",")]
     for n in names:
-        registry.get(n)  # a clear error for unknown names
+        if registry.get(n).n_dofs == 0:  # registry.get: a clear error for unknown names
+            raise typer.BadParameter(f"gripper '{n}' has no DoF: there is nothing to grasp with", param_hint="--gripper")
     return names
 
 
 def datagen(
     gripper: str = typer.Option("all", "--gripper", help="a gripper name, a comma-separated list, or 'all'"),
-    scenes: int = typer.Option(20, "--scenes", help="number of cluttered scenes"),
+    scenes: int = typer.Option(20, "--scenes", min=1, help="number of cluttered scenes"),
     objects: str = typer.Option("procedural", "--objects", help="'procedural' or a folder (YCB, GSO or meshes)"),
     seed: int = typer.Option(0, "--seed"),
     backend: str = typer.Option("cpu", "--backend", help="cpu (MuJoCo process pool), mjx (GPU) or warp (MuJoCo Warp, GPU)"),
-    workers: Optional[int] = typer.Option(None, "--workers", help="simulation processes (default: all cores)"),
+    workers: Optional[int] = typer.Option(None, "--workers", min=1, help="simulation processes (default: all cores)"),
     object_batch: Optional[int] = typer.Option(
         None, "--object-batch", min=1, help="objects whose contact matching runs in one batched call "
         "(default: 1 when JAX computes on the CPU, 16 on a GPU)"),
     out: Path = typer.Option(..., "-o", "--out", help="dataset folder"),
-    candidates: int = typer.Option(512, help="sampled grasps per object and gripper"),
-    keep: int = typer.Option(1500, help="held grasps kept per scene and gripper"),
-    test_fraction: float = typer.Option(0.1, help="fraction of scenes held out for testing"),
+    candidates: int = typer.Option(512, min=1, help="sampled grasps per object and gripper"),
+    keep: int = typer.Option(1500, min=1, help="held grasps kept per scene and gripper"),
+    test_fraction: float = typer.Option(0.1, min=0.0, max=1.0, help="fraction of scenes held out for testing"),
     quick: bool = typer.Option(False, "--quick", help="short simulations (smoke runs; not the reference protocol)"),
     ray: Optional[str] = typer.Option(None, "--ray", help="Ray cluster address ('local' starts one) for the grasp units"),
-    points: int = typer.Option(15_000, help="points per scene cloud"),
-    resolution: int = typer.Option(480, help="depth image size (pixels)"),
+    points: int = typer.Option(15_000, min=1, help="points per scene cloud"),
+    resolution: int = typer.Option(480, min=16, help="depth image size (pixels)"),
 ) -> None:
     """Scenes → per-object grasps (impulse test) → per-scene grasps (collision check, lift test) → dataset."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -87,6 +88,10 @@ def datagen(
             diff = sorted(k for k in settings if old.get(k) != settings[k])
             raise DatagenError(f"{path}: this folder was generated with other settings ({', '.join(diff)}); use another folder")
     lay.root.mkdir(parents=True, exist_ok=True)
+    from kinflow.core._dataset import remove_temporaries
+
+    if (stale := remove_temporaries(lay.root)):
+        console.print(f"removed {stale} temporary files left by an interrupted run")
     atomic_write_bytes(path, json.dumps(settings, indent=1, sort_keys=True).encode())
 
     console.rule("stage 1: scenes and point clouds")

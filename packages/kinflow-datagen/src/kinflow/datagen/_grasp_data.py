@@ -14,7 +14,7 @@ from typing import Callable, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from kinflow.core import GraspSet, GripperSpec, ObjectSpec, SceneSpec, atomic_write_bytes, registry
+from kinflow.core import GraspSet, GripperSpec, KinflowError, ObjectSpec, SceneSpec, atomic_write_bytes, registry
 
 from ._antipodal import AntipodalConfig, sample_antipodal, surface_samples
 from ._contact_matching import (
@@ -25,6 +25,7 @@ from ._contact_matching import (
     sample_contact_matching_many,
 )
 from kinflow.core._dataset import Layout, merge_reasons
+from ._errors import DatagenWarning
 from ._geometry import collision_meshes, visual_mesh
 from ._gripper_frame import is_parallel_jaw
 
@@ -371,6 +372,25 @@ def local_map(fn, jobs):
         yield fn(*job)
 
 
+def unit_done(path: Path, gripper: str, yields: Path) -> bool:
+    """A unit's files exist and read back (a resumed run redoes a damaged unit: its grasp file is
+    removed with a warning, not trusted because it exists)."""
+    import warnings
+
+    if not path.is_file():
+        return False
+    try:
+        gs = GraspSet.load(path)
+        ok = gs.gripper == gripper and isinstance(json.loads(yields.read_text()), dict)
+        why = "" if ok else f"it holds grasps of '{gs.gripper}'"
+    except (OSError, ValueError, KinflowError) as exc:
+        ok, why = False, str(exc)
+    if not ok:
+        warnings.warn(f"{path}: damaged unit redone ({why})", DatagenWarning, stacklevel=2)
+        path.unlink(missing_ok=True)
+    return ok
+
+
 def run_units(root: str | Path, scenes: list[SceneSpec], grippers: list[str], cfg: GraspDataConfig, *,
               base_dir=None, on_unit: Callable[[str, str, str, dict], None] | None = None,
               map_fn: Callable | None = None) -> None:
@@ -390,7 +410,8 @@ def run_units(root: str | Path, scenes: list[SceneSpec], grippers: list[str], cf
     where = placements_of(scenes)
     jobs = []
     for g in grippers:  # the objects still to do, cfg.object_batch per job
-        todo = [oid for oid in sorted(objects) if specs[g].n_dofs and not lay.object_grasps(oid, g).is_file()]
+        todo = [oid for oid in sorted(objects) if specs[g].n_dofs and not unit_done(
+            lay.object_grasps(oid, g), g, lay.object_grasps(oid, g).with_suffix(".json"))]
         for i in range(0, len(todo), cfg.object_batch):
             group = todo[i : i + cfg.object_batch]
             jobs.append((g, [objects[o] for o in group], cfg, base_dir, [where[o] for o in group]))
@@ -402,7 +423,7 @@ def run_units(root: str | Path, scenes: list[SceneSpec], grippers: list[str], cf
             if on_unit:
                 on_unit("object", obj.id, g, y)
     jobs = [(g, s, str(root), cfg, base_dir) for g in grippers for s in scenes
-            if specs[g].n_dofs and not lay.grasps(s.id, g).is_file()]
+            if specs[g].n_dofs and not unit_done(lay.grasps(s.id, g), g, lay.yields(s.id, g))]
     for (g, scene, *_), (gs, y) in zip(jobs, mapper(_scene_job, jobs)):
         for key in ("sampled", "table_clear", "candidates", "impulse_stable"):
             y[key] = 0
