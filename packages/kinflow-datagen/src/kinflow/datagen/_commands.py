@@ -90,7 +90,6 @@ def _report(caught, log) -> None:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
-@scenes_app.command("generate")
 def _reads_back(scene_path: Path, cloud_path: Path | None, log) -> bool:
     """A finished scene of an earlier run is kept only if its files read back; damaged ones are redone."""
     from kinflow.core.cli import console
@@ -111,6 +110,7 @@ def _reads_back(scene_path: Path, cloud_path: Path | None, log) -> bool:
         return False
 
 
+@scenes_app.command("generate")
 def generate(
     n: int = typer.Option(100, "--n", help="number of scenes"),
     objects: str = typer.Option("procedural", "--objects", help="'procedural' or a folder (YCB, GSO or meshes)"),
