@@ -154,3 +154,61 @@ def test_a_scene_file_in_a_kinflow_folder_keeps_its_meshes_inside(ds):
         SceneSpec.load(scene, root=folder_root(scene))
     p = _kinflow("eval", "run", "--scene", str(scene), "--grasps", str(ds / "grasps" / "scene_000000" / "franka.npz"), "-o", str(ds.parent / "ev"))
     assert p.returncode == 2 and "objects[0].object.visual.path" in p.stderr and "Traceback" not in p.stderr, p.stderr[-2000:]
+
+
+def test_grasp_files_with_non_rigid_poses_or_dofs_out_of_limits_are_refused(tmp_path):
+    import numpy as np
+
+    from kinflow.core import GraspSet, registry
+
+    spec = registry.get("franka")
+    poses = np.tile(np.eye(4), (3, 1, 1))
+    poses[1, :3, :3] *= 1.5  # a scaled "rotation"
+    raw = {"schema_version": np.array(1), "gripper": np.array("franka"), "poses": poses, "dofs": np.full((3, 1), 0.02)}
+    np.savez(tmp_path / "g.npz", **raw)
+    with pytest.raises(SchemaError) as info:
+        GraspSet.load(tmp_path / "g.npz")
+    assert str(tmp_path / "g.npz") in str(info.value) and info.value.field == "poses[1]" and "rigid" in str(info.value)
+    raw["poses"] = np.tile(np.eye(4), (3, 1, 1))
+    raw["dofs"] = np.array([[0.02], [0.09], [0.01]])  # 9 cm: beyond the 4 cm limit
+    raw["gripper_version"] = np.array("0.9.0")
+    np.savez(tmp_path / "g.npz", **raw)
+    gs = GraspSet.load(tmp_path / "g.npz")
+    with pytest.raises(SchemaError) as info:
+        gs.check_gripper(spec)
+    assert str(tmp_path / "g.npz") in str(info.value) and info.value.field == "dofs[1]" and "limits" in str(info.value)
+    with pytest.warns(UserWarning, match="made for franka 0.9.0"):
+        gs.subset([0, 2]).check_gripper(spec)  # the subset still names its file
+
+
+def test_numpy_files_that_are_not_numpy_say_so(tmp_path):
+    import numpy as np
+
+    from kinflow.core import GraspSet
+    from kinflow.core._dataset import load_cloud
+    from kinflow.core.train._checkpoint import CheckpointError, read_meta
+    from kinflow.core.train._commands import load_points
+
+    text = tmp_path / "x.npz"
+    text.write_text("<html>not found</html>")
+    for load, err in ((GraspSet.load, SchemaError), (load_cloud, DatasetError), (read_meta, CheckpointError)):
+        with pytest.raises(err, match=r"x\.npz: .*not a NumPy file"):
+            load(text)
+    objects = tmp_path / "o.npy"
+    np.save(objects, np.array([{"a": 1}], dtype=object), allow_pickle=True)
+    with pytest.raises(DatasetError, match="Python objects"):
+        load_points(objects, 16)
+    nan = tmp_path / "nan.npy"
+    np.save(nan, np.r_[np.random.default_rng(0).normal(size=(20, 3)), [[np.nan, 0, 0]]])
+    with pytest.raises(DatasetError, match=r"nan\.npy: 1 of 21 points hold NaN"):
+        load_points(nan, 16)
+
+
+def test_a_checkpoint_without_its_counts_names_the_field(tmp_path):
+    import numpy as np
+
+    from kinflow.core.train._checkpoint import CheckpointError, read_meta
+
+    np.savez(tmp_path / "c.npz", meta=np.array(json.dumps({"format": "kinflow-checkpoint", "version": 1})))
+    with pytest.raises(CheckpointError, match=r"c\.npz: field 'meta.n_params'"):
+        read_meta(tmp_path / "c.npz")

@@ -28,7 +28,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ._errors import KinflowError
-from ._scene import GraspSet, SceneSpec, atomic_write_bytes, outside
+from ._scene import GraspSet, SceneSpec, atomic_write_bytes, numpy_load_error, outside
 
 FORMAT = "kinflow-dataset"
 VERSION = 1
@@ -114,7 +114,7 @@ def load_cloud(path: Path) -> CloudArrays:
     except FileNotFoundError:
         raise DatasetError(f"{path}: point cloud file not found") from None
     except Exception as exc:
-        raise DatasetError(f"{path}: not a readable point cloud ({type(exc).__name__}: {exc})") from None
+        raise DatasetError(f"{path}: not a readable point cloud ({numpy_load_error(path, exc)})") from None
     for key in ("points", "normals", "object_index"):
         if key not in d:
             raise DatasetError(f"{path}: field '{key}' missing")

@@ -222,6 +222,24 @@ def check_meshes(scene: "SceneSpec", path: Path, root: Path, hashes: dict | None
                 raise SchemaError(path, field, f"mesh file {f} does not match its sha256 (corrupted or replaced)")
 
 
+def numpy_load_error(path: str | Path, exc: BaseException) -> str:
+    """Why ``np.load(path, allow_pickle=False)`` failed, in words: NumPy calls any file it does not
+    recognise (a text file, an HTML page) "pickled data"."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(6)
+    except OSError as e:
+        return str(e)
+    if not head.startswith((b"\x93NUMPY", b"PK")):
+        return f"not a NumPy file (.npy / .npz): it starts with {head!r}"
+    if "pickle" in str(exc) or "Object arrays" in str(exc):
+        return "holds Python objects, which are refused (no pickles)"
+    return f"{type(exc).__name__}: {exc}"
+
+
+RIGID_TOLERANCE = 1e-3  # |R^T R - I| of a grasp pose (float32 poses from a network pass)
+
+
 class GraspSet:
     """Grasps of one gripper as arrays (never lists of dicts).
 
@@ -250,15 +268,26 @@ class GraspSet:
                 raise SchemaError(None, f"extra.{k}", f"expected {n} rows, got shape {v.shape}")
         if not np.all(np.isfinite(self.poses)) or not np.all(np.isfinite(self.dofs)):
             raise SchemaError(None, "poses", "poses and dofs must be finite")
+        self.source: str | None = None  # the file it was loaded from
+        if n:
+            R = self.poses[:, :3, :3]
+            err = np.abs(np.einsum("nji,njk->nik", R, R) - np.eye(3)).max(axis=(1, 2))
+            bad = np.flatnonzero((err > RIGID_TOLERANCE) | (np.linalg.det(R) < 0)
+                                 | (np.abs(self.poses[:, 3] - [0, 0, 0, 1]).max(axis=1) > RIGID_TOLERANCE))
+            if len(bad):
+                raise SchemaError(None, f"poses[{bad[0]}]", f"not a rigid transform (rotation error {err[bad[0]]:.2g}, "
+                                  f"det {np.linalg.det(R[bad[0]]):.3g}; {len(bad)} of {n} poses)")
 
     def __len__(self) -> int:
         return self.poses.shape[0]
 
     def subset(self, idx) -> "GraspSet":
         idx = np.asarray(idx)
-        return GraspSet(self.gripper, self.poses[idx], self.dofs[idx], self.object_ids[idx],
-                        None if self.labels is None else self.labels[idx], None if self.scores is None else self.scores[idx],
-                        self.gripper_version, self.scene_id, {k: v[idx] for k, v in self.extra.items()})
+        gs = GraspSet(self.gripper, self.poses[idx], self.dofs[idx], self.object_ids[idx],
+                      None if self.labels is None else self.labels[idx], None if self.scores is None else self.scores[idx],
+                      self.gripper_version, self.scene_id, {k: v[idx] for k, v in self.extra.items()})
+        gs.source = self.source
+        return gs
 
     def save(self, path: str | Path) -> Path:
         import io
@@ -293,7 +322,7 @@ class GraspSet:
             with np.load(path, allow_pickle=False) as z:
                 data = {k: z[k] for k in z.files}
         except Exception as exc:
-            raise SchemaError(path, None, f"not a readable grasp file ({type(exc).__name__}: {exc})") from None
+            raise SchemaError(path, None, f"not a readable grasp file ({numpy_load_error(path, exc)})") from None
         for key in ("schema_version", "gripper", "poses", "dofs"):
             if key not in data:
                 raise SchemaError(path, key, "missing")
@@ -305,15 +334,33 @@ class GraspSet:
         if data["dofs"].ndim != 2 or data["dofs"].shape[0] != poses.shape[0]:
             raise SchemaError(path, "dofs", f"expected ({poses.shape[0]}, D), got {data['dofs'].shape}")
         try:
-            return cls(str(data["gripper"]), poses, data["dofs"], data.get("object_ids"), data.get("labels"),
-                       data.get("scores"), str(data.get("gripper_version", "")), str(data.get("scene_id", "")),
-                       {k[6:]: v for k, v in data.items() if k.startswith("extra.")})
+            gs = cls(str(data["gripper"]), poses, data["dofs"], data.get("object_ids"), data.get("labels"),
+                     data.get("scores"), str(data.get("gripper_version", "")), str(data.get("scene_id", "")),
+                     {k[6:]: v for k, v in data.items() if k.startswith("extra.")})
         except SchemaError as exc:
             raise SchemaError(path, exc.field, str(exc).split(": ", 1)[-1]) from None
+        except (TypeError, ValueError) as exc:
+            raise SchemaError(path, None, f"not a grasp file ({exc})") from None
+        gs.source = str(path)
+        return gs
 
     def check_gripper(self, spec) -> None:
-        """Raise if the DoF width does not match ``spec``."""
+        """Raise if the grasps are not ``spec``'s: its name, its DoF width, DoFs within its limits
+        (1e-6 of slack); warn when they were made for another version of its spec."""
         if self.gripper != spec.name:
-            raise SchemaError(None, "gripper", f"grasps are for '{self.gripper}', not '{spec.name}'")
+            raise SchemaError(self.source, "gripper", f"grasps are for '{self.gripper}', not '{spec.name}'")
         if self.dofs.shape[1] != spec.n_dofs:
-            raise SchemaError(None, "dofs", f"'{spec.name}' has {spec.n_dofs} DoF, grasps have {self.dofs.shape[1]}")
+            raise SchemaError(self.source, "dofs", f"'{spec.name}' has {spec.n_dofs} DoF, grasps have {self.dofs.shape[1]}")
+        if len(self) and spec.n_dofs:
+            lo, hi = np.asarray(spec.lower) - 1e-6, np.asarray(spec.upper) + 1e-6
+            out = (self.dofs < lo) | (self.dofs > hi)
+            if out.any():
+                i, j = map(int, np.argwhere(out)[0])
+                raise SchemaError(self.source, f"dofs[{i}]", f"{spec.dof_names[j]} = {self.dofs[i, j]:.4g} is outside its "
+                                  f"limits [{spec.lower[j]:.4g}, {spec.upper[j]:.4g}] ({int(out.any(axis=1).sum())} of "
+                                  f"{len(self)} grasps)")
+        if self.gripper_version and self.gripper_version != spec.version:
+            import warnings
+
+            warnings.warn(f"{self.source or 'grasps'}: made for {spec.name} {self.gripper_version}, judged with "
+                          f"{spec.name} {spec.version}", UserWarning, stacklevel=2)

@@ -11,7 +11,7 @@ import jax
 import numpy as np
 
 from .._errors import KinflowError
-from .._scene import atomic_write_bytes
+from .._scene import atomic_write_bytes, numpy_load_error
 
 FORMAT = "kinflow-checkpoint"
 VERSION = 1
@@ -42,9 +42,13 @@ def read_meta(path: str | Path) -> dict:
     except FileNotFoundError:
         raise CheckpointError(f"{path}: checkpoint not found") from None
     except Exception as exc:
-        raise CheckpointError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})") from None
-    if meta.get("format") != FORMAT or meta.get("version") != VERSION:
-        raise CheckpointError(f"{path}: field 'format': expected {FORMAT} v{VERSION}, got {meta.get('format')} v{meta.get('version')}")
+        raise CheckpointError(f"{path}: not a readable checkpoint ({numpy_load_error(path, exc)})") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT or meta.get("version") != VERSION:
+        got = (meta.get("format"), meta.get("version")) if isinstance(meta, dict) else (type(meta).__name__, None)
+        raise CheckpointError(f"{path}: field 'format': expected {FORMAT} v{VERSION}, got {got[0]} v{got[1]}")
+    for key in ("n_params", "n_opt"):
+        if not isinstance(meta.get(key), int) or meta[key] < 0:
+            raise CheckpointError(f"{path}: field 'meta.{key}': missing or not a count ({meta.get(key)!r})")
     return meta
 
 
@@ -73,6 +77,10 @@ def load_checkpoint(path: str | Path, params_like, opt_state_like=None):
                 raise CheckpointError(f"{path}: field '{prefix}{i:05d}' missing (truncated?)")
             if tuple(a.shape) != tuple(np.shape(ref)):
                 raise CheckpointError(f"{path}: field '{prefix}{i:05d}' has shape {a.shape}, the model expects {np.shape(ref)}")
+            if a.dtype.kind not in "fiub":
+                raise CheckpointError(f"{path}: field '{prefix}{i:05d}' holds {a.dtype} values, not numbers")
+            if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
+                raise CheckpointError(f"{path}: field '{prefix}{i:05d}' holds NaN or infinite values (a diverged run?)")
             out.append(jax.numpy.asarray(a, dtype=getattr(ref, "dtype", a.dtype)))
         return jax.tree.unflatten(tree, out)
 

@@ -59,7 +59,11 @@ def load_points(path: Path, n_points: int, voxel: float = 0.001):
         try:
             pts = np.load(path, allow_pickle=False)
         except Exception as exc:
-            raise DatasetError(f"{path}: not a readable .npy ({exc})") from None
+            from .._scene import numpy_load_error
+
+            raise DatasetError(f"{path}: not a readable .npy ({numpy_load_error(path, exc)})") from None
+        if not isinstance(pts, np.ndarray) or pts.dtype.kind not in "fiu":
+            raise DatasetError(f"{path}: expected an (N, 3) array of numbers, got {getattr(pts, 'dtype', type(pts))}")
     elif path.suffix == ".ply":
         import trimesh
 
@@ -73,9 +77,11 @@ def load_points(path: Path, n_points: int, voxel: float = 0.001):
     if pts.ndim != 2 or pts.shape[1] < 3:
         raise DatasetError(f"{path}: expected (N, 3) points, got shape {pts.shape}")
     pts = pts[:, :3]
-    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    bad = ~np.all(np.isfinite(pts), axis=1)
+    if bad.any():  # as a cloud NPZ: refused, not silently thinned
+        raise DatasetError(f"{path}: {int(bad.sum())} of {len(pts)} points hold NaN or infinite values")
     if len(pts) == 0:
-        raise DatasetError(f"{path}: the point cloud is empty (or all NaN)")
+        raise DatasetError(f"{path}: the point cloud is empty")
     keys = np.floor(pts / voxel).astype(np.int64)
     _, first = np.unique(keys, axis=0, return_index=True)
     pts = pts[np.sort(first)]
