@@ -72,3 +72,25 @@ def test_benchmark_cli_writes_the_table(trained, tmp_path):
         assert lo <= r["success_rate"] <= hi
     assert r["collision_rate"] == pytest.approx(1 - sum(s["collision_free"] for s in rows) / r["sampled"])
     assert r["raw_rate"] == pytest.approx(r["held"] / r["sampled"])
+
+
+def test_scenes_without_a_grasp_in_the_data_are_left_out(trained, tmp_path):
+    """As the paper's test set holds graspable objects only: a scene whose data holds no grasp for
+    the gripper is skipped and counted, unless all_scenes."""
+    import shutil
+
+    from kinflow.datagen._benchmark import run_benchmark
+
+    toy, ckpt, _ = trained
+    data = tmp_path / "data"
+    shutil.copytree(toy, data)
+    m = json.loads((data / "manifest.json").read_text())
+    m["yields"]["scene_000001/franka"]["held"] = 0
+    (data / "manifest.json").write_text(json.dumps(m))
+    kw = dict(split=None, quick=True, target=2, batch=4, max_rounds=1)
+    rep = run_benchmark(ckpt, data, tmp_path / "b1", **kw)
+    assert rep["grippers"]["franka"]["scenes"] == 1 and rep["grippers"]["franka"]["ungraspable_skipped"] == 1
+    assert [s["scene"] for s in rep["scenes"]] == ["scene_000000"]
+    assert "| franka | 1 (+1 ungraspable) |" in (tmp_path / "b1" / "benchmark.md").read_text()
+    rep = run_benchmark(ckpt, data, tmp_path / "b2", all_scenes=True, **kw)
+    assert rep["grippers"]["franka"]["scenes"] == 2

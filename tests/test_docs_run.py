@@ -34,13 +34,15 @@ def cli_tree():
 
 # Run here, for real, in a copy of the `workspace` folder below (view with --no-block).
 RUN_HERE = {("grippers", "list"), ("grippers", "show"), ("grippers", "render"), ("grippers", "tour"),
-            ("data", "info"), ("data", "verify"), ("data", "render"), ("train",), ("sample",), ("view",)}
+            ("data", "info"), ("data", "verify"), ("data", "render"), ("train",), ("sample",), ("view",),
+            ("models", "list")}
 # Too slow to run here: exercised by these tests ("file::function"; a fixture counts), each of which
 # must call the command; together they must pass every option the docs give it (or the docs give its default).
 BY_TEST = {
     ("demo",): ["tests/test_demo.py::test_demo_writes_a_complete_report"],
     ("datagen",): ["packages/kinflow-datagen/tests/test_grasp_data.py::reference_dataset"],
     ("benchmark",): ["tests/test_benchmark.py::test_benchmark_cli_writes_the_table"],
+    ("models", "export"): ["tests/test_training.py::test_models_export_cli_writes_a_weights_only_file"],
     ("grippers", "check"): ["packages/kinflow-datagen/tests/test_check.py::test_cli_passes_a_builtin_and_fails_a_broken_file"],
     ("scenes", "generate"): ["packages/kinflow-datagen/tests/test_cli.py::test_generate_then_resume"],
     ("scenes", "render"): ["packages/kinflow-datagen/tests/test_cli.py::test_render_writes_a_png"],
@@ -52,6 +54,8 @@ BY_TEST = {
 # The documented commands run at test size: (command, option, the doc's value) → the value run here.
 SIZES = {
     ("sample", "--checkpoint", "runs/train/checkpoints/step_00010000.npz"): "runs/train/checkpoints/step_00000002.npz",
+    ("train", "--init", "runs/train/checkpoints/step_00010000.npz"): "runs/train/checkpoints/step_00000002.npz",
+    ("train", "--max-minutes", "60"): "0.01",
     ("sample", "-n", "100"): "4",
     ("sample", "--gripper", "shadow"): "franka",  # the test-size model is trained on the 1-DoF hand only
 }

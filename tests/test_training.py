@@ -45,6 +45,48 @@ def test_resume_is_bit_identical(toy, tmp_path):
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
 
 
+def test_init_starts_from_given_weights_and_exports_weights_only(toy, tmp_path):
+    from kinflow.core.train import load_model
+    from kinflow.core.train._checkpoint import export_weights, read_meta
+
+    first = train(config(toy, tmp_path / "a", steps=2))
+    w = export_weights(first["checkpoint"], tmp_path / "w.npz", extra={"results": {"note": "toy"}})
+    meta = read_meta(w)
+    assert meta["weights_only"] and meta["n_opt"] == 0 and meta["results"] == {"note": "toy"} and meta["step"] == 2
+    with np.load(w, allow_pickle=False) as z:
+        assert z["p00000"].dtype == np.float16
+    net, _, _ = load_model(w)  # float16 on disk, float32 in the model
+    before = leaves(first["checkpoint"])
+    tuned = train(config(toy, tmp_path / "b", steps=1, seed=2), init=first["checkpoint"])
+    scratch = train(config(toy, tmp_path / "s", steps=1, seed=2))
+    after, fresh = leaves(tuned["checkpoint"]), leaves(scratch["checkpoint"])
+    # one step from the given weights stays next to them; the same step from seed 2's init does not
+    p = [k for k in before if k.startswith("p")]
+    d_init = max(float(np.abs(after[k] - before[k]).max()) for k in p)
+    d_scratch = max(float(np.abs(fresh[k] - before[k]).max()) for k in p)
+    assert d_init < 0.1 * d_scratch, (d_init, d_scratch)
+    with pytest.raises(Exception, match="config.model"):
+        train(config(toy, tmp_path / "c", steps=1, model=FlowNetConfig.tiny(n_points=256)), init=first["checkpoint"])
+
+
+def test_models_export_cli_writes_a_weights_only_file(toy, tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from kinflow.core.cli import app, load_command_plugins
+    from kinflow.core.train._checkpoint import read_meta
+
+    load_command_plugins()
+    ckpt = train(config(toy, tmp_path / "a", steps=1))["checkpoint"]
+    (tmp_path / "benchmark.json").write_text(json.dumps({"grippers": {"franka": {"success_rate": 0.5}}, "protocol": "reference"}))
+    res = CliRunner().invoke(app, ["models", "export", "--checkpoint", str(ckpt), "--results",
+                                   str(tmp_path / "benchmark.json"), "-o", str(tmp_path / "m.npz")])
+    assert res.exit_code == 0, res.output
+    meta = read_meta(tmp_path / "m.npz")
+    assert meta["weights_only"] and meta["results"]["grippers"]["franka"]["success_rate"] == 0.5
+
+
 def test_checkpoint_errors_name_the_file(toy, tmp_path):
     r = train(config(toy, tmp_path / "c", steps=2))
     path = r["checkpoint"]

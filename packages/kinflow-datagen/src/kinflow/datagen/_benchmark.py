@@ -55,9 +55,14 @@ def _sample_scene(net, tcfg, gripper: str, scene, cloud, *, target: int, batch: 
 def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, grippers: list[str] | None = None,
                   split: str = "test", scenes: int | None = None, target: int = 100, batch: int = 100,
                   max_rounds: int = 5, seed: int = 0, quick: bool = False, backend: str = "cpu",
-                  progress=None) -> dict:
+                  progress=None, all_scenes: bool = False) -> dict:
     """Evaluate ``checkpoint`` on the ``split`` scenes of dataset ``data``; writes
-    ``benchmark.json`` and ``benchmark.md`` into ``out`` and returns the JSON's content."""
+    ``benchmark.json`` and ``benchmark.md`` into ``out`` and returns the JSON's content.
+
+    As the paper's test set holds only objects with stable grasps, a scene whose dataset unit for a
+    gripper holds no grasp (the generator found none: an object too wide for a jaw) is left out for
+    that gripper and counted as ``ungraspable``; ``all_scenes`` keeps it. Scenes without grasp data
+    for the gripper (a scenes-only folder) are all evaluated."""
     from kinflow.core import Dataset, Layout, registry
     from kinflow.core.train import load_model
     from kinflow.eval import EvalConfig, lift_test, njd_of, success_rate
@@ -71,14 +76,20 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
     unknown = [g for g in names if g not in net.grippers]
     if unknown:
         raise ValueError(f"{checkpoint}: the model has no {unknown} (trained for {list(net.grippers)})")
-    sids = ds.scene_ids(split)[: scenes or None]
-    if not sids:
+    split_ids = ds.scene_ids(split)
+    if not split_ids:
         raise ValueError(f"{data}: no scenes in split '{split}'")
     ecfg = EvalConfig.quick() if quick else EvalConfig()
     rows, per_scene = {}, []
     t_all = time.perf_counter()
     for g in names:
         spec = registry.get(g)
+        yields = ds.manifest["yields"]
+        ungraspable = [] if all_scenes else [s for s in split_ids if yields.get(f"{s}/{g}", {}).get("held", 1) == 0]
+        sids = [s for s in split_ids if s not in ungraspable][: scenes or None]
+        if not sids:
+            raise ValueError(f"{data}: no {split} scene has a grasp for {g} in its data ({len(ungraspable)} left out "
+                             "as ungraspable; --all-scenes evaluates them anyway)")
         held_all, sampled, collided, tested, dofs_held = 0, 0, 0, 0, []
         flags, groups, cflags, cgroups = [], [], [], []
         t0 = time.perf_counter()
@@ -107,7 +118,7 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
         cr = success_rate(np.concatenate(cflags), groups=np.asarray(cgroups))
         d = np.concatenate(dofs_held) if dofs_held else np.zeros((0, spec.n_dofs))
         njd = float(njd_of(spec, d, np.ones(len(d), bool))) if len(d) >= 2 and spec.n_dofs else None
-        rows[g] = {"scenes": len(sids), "lift_tested": tested, "held": held_all, "success_rate": sr.rate,
+        rows[g] = {"scenes": len(sids), "ungraspable_skipped": len(ungraspable), "lift_tested": tested, "held": held_all, "success_rate": sr.rate,
                    "success_ci95": [sr.low, sr.high], "raw_rate": held_all / max(sampled, 1), "sampled": sampled,
                    "collision_rate": cr.rate, "njd": njd if njd is None or np.isfinite(njd) else None,
                    "seconds": time.perf_counter() - t0}
@@ -131,6 +142,7 @@ def markdown(report: dict) -> str:
     for g, r in report["grippers"].items():
         lo, hi = r["success_ci95"]
         njd = "–" if r["njd"] is None else f"{r['njd']:.3f}"
-        lines.append(f"| {g} | {r['scenes']} | {100 * r['success_rate']:.1f} % ({100 * lo:.1f}–{100 * hi:.1f}) | {njd} | "
+        skipped = f" (+{r['ungraspable_skipped']} ungraspable)" if r.get("ungraspable_skipped") else ""
+        lines.append(f"| {g} | {r['scenes']}{skipped} | {100 * r['success_rate']:.1f} % ({100 * lo:.1f}–{100 * hi:.1f}) | {njd} | "
                      f"{100 * r['raw_rate']:.1f} % | {100 * r['collision_rate']:.1f} % | {r['lift_tested']} |")
     return "\n".join(lines) + "\n"

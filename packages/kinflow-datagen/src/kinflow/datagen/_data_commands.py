@@ -334,6 +334,8 @@ def benchmark(
     rounds: int = typer.Option(5, "--rounds", help="sampling rounds per scene at most"),
     seed: int = typer.Option(0, "--seed"),
     quick: bool = typer.Option(False, "--quick", help="short simulations (smoke runs; never in a results table)"),
+    all_scenes: bool = typer.Option(False, "--all-scenes", help="also scenes whose data holds no grasp for the "
+                                    "gripper (left out by default, as the paper's test set holds graspable objects only)"),
 ) -> None:
     """The paper's protocol for a checkpoint: sample until --target grasps per scene are collision-free,
     lift-test them; success with a 95 % CI, NJD, raw and collision rates per gripper."""
@@ -348,7 +350,7 @@ def benchmark(
         raise typer.BadParameter("--target, --batch and --rounds must be at least 1")
     sp = None if split == "all" else split
     settings = {"checkpoint": str(checkpoint), "data": str(data), "split": split, "target": target, "batch": batch,
-                "rounds": rounds, "seed": seed, "quick": quick, "grippers": names}
+                "rounds": rounds, "seed": seed, "quick": quick, "grippers": names, "all_scenes": all_scenes}
     with run_log("benchmark", settings) as log, Progress(TextColumn("{task.description}"), BarColumn(),
                                                           MofNCompleteColumn(), TimeElapsedColumn(), console=console) as bar:
         task = bar.add_task("benchmark (sample, collision check, lift test)", total=None)
@@ -359,7 +361,8 @@ def benchmark(
             log.event("scene", f"{g} {sid}: {row['held']} of {row['lift_tested']} held", **row)
 
         report = run_benchmark(checkpoint, data, out, grippers=names, split=sp, scenes=scenes or None, target=target,
-                               batch=batch, max_rounds=rounds, seed=seed, quick=quick, progress=progress)
+                               batch=batch, max_rounds=rounds, seed=seed, quick=quick, progress=progress,
+                               all_scenes=all_scenes)
         log.event("benchmark", "done", **{k: v for k, v in report.items() if k != "scenes"})
     from ._benchmark import markdown
 

@@ -92,3 +92,25 @@ def load_checkpoint(path: str | Path, params_like, opt_state_like=None):
 def trainable(model):
     """(arrays, static) split of an equinox model."""
     return eqx.partition(model, eqx.is_inexact_array)
+
+
+def export_weights(src: str | Path, dst: str | Path, *, half: bool = True, extra: dict | None = None) -> Path:
+    """A weights-only copy of checkpoint ``src`` at ``dst`` (what a model package ships): the network
+    parameters (float16 when ``half``; loaded back as float32), the config and gripper list, no
+    optimiser state; ``extra`` (provenance, results table) is added to its meta."""
+    src = Path(src)
+    meta = read_meta(src)
+    try:
+        with np.load(src, allow_pickle=False) as z:
+            params = [z[f"p{i:05d}"] for i in range(meta["n_params"])]
+    except Exception as exc:
+        raise CheckpointError(f"{src}: not a readable checkpoint ({numpy_load_error(src, exc)})") from None
+    if half:
+        params = [p.astype(np.float16) if p.dtype == np.float32 else p for p in params]
+        big = [i for i, p in enumerate(params) if p.dtype == np.float16 and not np.all(np.isfinite(p))]
+        if big:
+            raise CheckpointError(f"{src}: field 'p{big[0]:05d}' overflows float16; export with half=False")
+    keep = {k: v for k, v in meta.items() if k not in ("format", "version", "n_params", "n_opt")}
+    keep.update({"weights_only": True, "dtype": "float16" if half else "float32", "exported_from": src.name,
+                 **(extra or {})})
+    return save_checkpoint(dst, params, [], keep)

@@ -10,10 +10,55 @@ import typer
 from .._hookspecs import hookimpl
 
 
+models_app = typer.Typer(help="Trained models: the installed ones, and exporting a checkpoint for shipping.",
+                         no_args_is_help=True)
+
+
 @hookimpl
 def kinflow_commands(app: typer.Typer) -> None:
     app.command("train")(train_cmd)
     app.command("sample")(sample_cmd)
+    app.add_typer(models_app, name="models")
+
+
+@models_app.command("list")
+def models_list() -> None:
+    """The models installed packages provide (``kinflow sample`` uses the first that knows the gripper)."""
+    from rich.table import Table
+
+    from ..cli import console
+    from ._models import installed_models
+
+    table = Table(title="kinflow models")
+    for col in ("name", "grippers", "package", "version", "steps", "results"):
+        table.add_column(col, overflow="fold")
+    for m in installed_models():
+        res = m.meta.get("results", {}).get("grippers", {})
+        shown = ", ".join(f"{g} {100 * r['success_rate']:.1f} %" for g, r in res.items() if "success_rate" in r)
+        table.add_row(m.name, ", ".join(m.grippers), m.distribution, m.version, str(m.meta.get("step", "")), shown)
+    console.print(table)
+
+
+@models_app.command("export")
+def models_export(
+    checkpoint: Path = typer.Option(..., "--checkpoint", help="a checkpoint written by kinflow train"),
+    out: Path = typer.Option(..., "-o", "--out", help="the weights-only file to write (.npz)"),
+    results: Optional[Path] = typer.Option(None, "--results", help="a benchmark.json to store inside"),
+    fp32: bool = typer.Option(False, "--fp32", help="keep float32 weights (default float16)"),
+) -> None:
+    """A weights-only, float16 copy of a checkpoint (config, gripper list, provenance and results inside)."""
+    import json
+
+    from ..cli import console
+    from ._checkpoint import export_weights
+
+    extra = {}
+    if results is not None:
+        rep = json.loads(Path(results).read_text())
+        extra["results"] = {k: rep[k] for k in ("grippers", "protocol", "data", "split", "machine", "seconds", "train_step",
+                                                "target_collision_free") if k in rep}
+    path = export_weights(checkpoint, out, half=not fp32, extra=extra)
+    console.print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)")
 
 
 def train_cmd(
@@ -22,6 +67,10 @@ def train_cmd(
     steps: Optional[int] = typer.Option(None, "--steps", help="override the config's number of steps"),
     dataset: Optional[str] = typer.Option(None, "--dataset", help="override the config's dataset folder"),
     out: Optional[str] = typer.Option(None, "--out", help="override the config's output folder"),
+    init: Optional[Path] = typer.Option(None, "--init", help="start from this checkpoint's weights (fine-tuning; "
+                                        "same network and grippers, fresh optimiser)"),
+    max_minutes: Optional[float] = typer.Option(None, "--max-minutes", min=0.0, help="stop after this long, with a "
+                                                "checkpoint (continue with --resume)"),
 ) -> None:
     """Train the grasp flow on a kinflow dataset (checkpoints, MCAP log, progress bar)."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
@@ -35,7 +84,8 @@ def train_cmd(
             TimeRemainingColumn())
     with run_log("train", cfg.model_dump(mode="json")) as log, Progress(*cols, console=console) as bar:
         task = bar.add_task("training", total=cfg.steps, loss="-")
-        result = train(cfg, resume=resume, log=log,
+        result = train(cfg, resume=resume, log=log, init=init,
+                       max_seconds=None if max_minutes is None else 60 * max_minutes,
                        progress=lambda s, m: bar.update(task, completed=s, loss=f"{m['loss']:.4g}"))
     console.print(f"[green]trained[/] to step {result['step']}: loss {result['metrics'].get('loss', float('nan')):.4g}; "
                   f"checkpoint {result['checkpoint']}  (run log: {log.path})")
@@ -113,7 +163,9 @@ def _cloud_labels(scene: Path, pts):
 
 
 def sample_cmd(
-    checkpoint: Path = typer.Option(..., "--checkpoint", help="a checkpoint written by kinflow train"),
+    checkpoint: Optional[Path] = typer.Option(
+        None, "--checkpoint", help="a checkpoint written by kinflow train (default: the installed model that knows "
+        "the gripper, see kinflow models list)"),
     scene: Path = typer.Option(..., "--scene", help="scene JSON (with its .cloud.npz), cloud .npz, .ply or .npy"),
     gripper: str = typer.Option(..., "--gripper"),
     n: int = typer.Option(100, "-n", help="grasps to sample"),
@@ -138,6 +190,12 @@ def sample_cmd(
     from ._trainer import load_model
 
     registry.get(gripper)
+    if checkpoint is None:
+        from ._models import default_model
+
+        model = default_model(gripper)
+        checkpoint = model.path
+        console.print(f"model: {model.name} from {model.distribution} {model.version}")
     net, cfg, meta = load_model(checkpoint)
     if gripper not in net.grippers:
         from .._errors import RegistryError

@@ -106,11 +106,13 @@ def latest_checkpoint(cfg: TrainConfig) -> Path | None:
 
 
 def train(cfg: TrainConfig, *, resume: bool = False, log=None, progress: Callable[[int, dict], None] | None = None,
-          stop_at: int | None = None, max_seconds: float | None = None) -> dict:
+          stop_at: int | None = None, max_seconds: float | None = None, init: str | Path | None = None) -> dict:
     """Run (or continue) training; returns the last step's metrics and the checkpoint path.
 
     ``stop_at`` ends the run early at that step, ``max_seconds`` once that much time has passed
-    (a checkpoint is written either way), as an interruption would.
+    (a checkpoint is written either way), as an interruption would. ``init``: start from that
+    checkpoint's weights (fine-tuning: same network config and gripper list; a fresh optimiser
+    and schedule from step 0); ignored when ``resume`` finds a checkpoint of this run.
     """
     t_start = time.perf_counter()
     ds = Dataset(cfg.dataset)
@@ -130,6 +132,16 @@ def train(cfg: TrainConfig, *, resume: bool = False, log=None, progress: Callabl
         start = int(meta["step"])
         if log:
             log.event("resume", f"resumed from {ckpt} at step {start}", path=str(ckpt), step=start)
+    elif init is not None:
+        meta = read_meta(init)
+        if meta.get("config", {}).get("model") != cfg.model.model_dump(mode="json"):
+            raise KinflowError(f"{init}: field 'config.model' differs from the run's model config; cannot start from it")
+        if list(meta.get("grippers", [])) != list(names):
+            raise KinflowError(f"{init}: field 'grippers' is {meta.get('grippers')}, the run trains {names}; "
+                               "set the config's grippers to the checkpoint's")
+        params, _, _ = load_checkpoint(init, params)
+        if log:
+            log.event("init", f"weights from {init}", path=str(init), step=int(meta.get("step", 0)))
     mesh = _mesh() if cfg.data_parallel == "auto" else None
     step_fn = make_step(cfg, tx, static)
     batches = ds.batches(units_per_gripper=cfg.units_per_gripper, grasps_per_scene=cfg.grasps_per_scene,
