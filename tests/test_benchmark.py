@@ -16,7 +16,10 @@ from kinflow.core.train import TrainConfig, train
 def trained(tmp_path_factory):
     root = tmp_path_factory.mktemp("bench")
     toy = toy_dataset(root / "data", n_grasps=32, n_points=256, n_scenes=2)
-    cfg = TrainConfig(dataset=str(toy), out=str(root / "run"), model=FlowNetConfig.tiny(n_points=256),
+    # the smallest network (one pyramid stage, no message passing): the protocol is under test, not the model
+    small = FlowNetConfig.tiny(n_points=256, stage_points=(16,), stage_channels=(4,), stage_layers=(1,), kin_layers=0,
+                               head_layers=0, readout_blocks=1)
+    cfg = TrainConfig(dataset=str(toy), out=str(root / "run"), model=small,
                       grasps_per_scene=8, steps=2, checkpoint_every=2, seed=0)
     return toy, train(cfg)["checkpoint"], root
 
@@ -54,7 +57,7 @@ def test_benchmark_cli_writes_the_table(trained, tmp_path):
     assert p.returncode == 2 and "no scenes in split 'test'" in p.stderr + p.stdout, p.stdout[-2000:] + p.stderr[-2000:]
     p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "benchmark", "--checkpoint", str(ckpt), "--data", str(toy),
                         "--split", "all", "-o", str(tmp_path / "bench"), "--quick", "--target", "4", "--batch", "8",
-                        "--rounds", "1"], capture_output=True, text=True, env=env, timeout=600)
+                        "--rounds", "1", "--scenes", "2"], capture_output=True, text=True, env=env, timeout=600)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
     assert "| franka | 2 |" in p.stdout and (tmp_path / "bench" / "benchmark.md").is_file()
     assert list((tmp_path / "runs").glob("benchmark-*.mcap"))

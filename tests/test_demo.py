@@ -15,7 +15,7 @@ import pytest
 from kinflow.core import Dataset, GraspSet, read_run
 from kinflow.core.cli import main
 
-GRIPPERS = ("franka", "dexee")
+GRIPPERS = ("franka", "viperx")  # the two jaws: a hand's contact matching alone doubles the run (the default is franka,dexee)
 MODES = {"plain": "none", "guided": "collision-aware"}
 N = 8  # --samples
 MIN_HELD = 12  # the demo's default on the CPU
@@ -37,6 +37,7 @@ def demo_run(tmp_path_factory):
     out = tmp / "demo"
     env = {**os.environ, "KINFLOW_RUNS": str(tmp / "runs"), "COLUMNS": "160"}
     p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "demo", "-o", str(out), "--scenes", "3",
+                        "--grippers", ",".join(GRIPPERS),
                         "--minutes", "0.4", "--candidates", "32", "--points", "768", "--samples", str(N)],
                        capture_output=True, text=True, env=env, timeout=1500)
     assert p.returncode == 0, p.stdout[-4000:] + p.stderr[-4000:]

@@ -23,8 +23,13 @@ def toy(tmp_path_factory):
     return toy_dataset(tmp_path_factory.mktemp("toy") / "data", n_grasps=64, n_points=512)
 
 
+# the smallest network (one pyramid stage, no message passing): compiles in about half of tiny()'s time
+FAST = FlowNetConfig.tiny(n_points=512, stage_points=(16,), stage_channels=(4,), stage_layers=(1,), kin_layers=0,
+                          head_layers=0, readout_blocks=1)
+
+
 def config(toy, out, **kw):
-    base = dict(dataset=str(toy), out=str(out), model=FlowNetConfig.tiny(n_points=512), grasps_per_scene=8,
+    base = dict(dataset=str(toy), out=str(out), model=FAST, grasps_per_scene=8,
                 steps=4, checkpoint_every=2, optim=OPTIM, seed=1)
     return TrainConfig(**{**base, **kw})
 
@@ -61,7 +66,7 @@ def test_init_starts_from_given_weights_and_exports_weights_only(toy, tmp_path):
     scratch = train(config(toy, tmp_path / "s", steps=1, seed=2))
     after, fresh = leaves(tuned["checkpoint"]), leaves(scratch["checkpoint"])
     # one step from the given weights stays next to them; the same step from seed 2's init does not
-    p = [k for k in before if k.startswith("p")]
+    p = [k for k in before if k.startswith("p") and before[k].size]
     d_init = max(float(np.abs(after[k] - before[k]).max()) for k in p)
     d_scratch = max(float(np.abs(fresh[k] - before[k]).max()) for k in p)
     assert d_init < 0.1 * d_scratch, (d_init, d_scratch)
@@ -117,7 +122,8 @@ def test_data_parallel_loss_equals_single_device(toy, tmp_path):
         from kinflow.core.model import FlowNetConfig
         from kinflow.core.train import TrainConfig, build_model, prepare, batch_loss
         from kinflow.core.train._trainer import shard_batch, _mesh
-        cfg = TrainConfig(dataset={str(toy)!r}, model=FlowNetConfig.tiny(n_points=512), grasps_per_scene=8)
+        cfg = TrainConfig(dataset={str(toy)!r}, model=FlowNetConfig.model_validate_json({FAST.model_dump_json()!r}),
+                          grasps_per_scene=8)
         ds = Dataset(cfg.dataset)
         net = build_model(cfg, ["dummy", "franka"])
         raw = next(ds.batches(grasps_per_scene=8))
@@ -150,7 +156,7 @@ def test_overfit_one_object(toy, tmp_path):
 
     from kinflow.core import RunLog
 
-    cfg = config(toy, tmp_path / "fit", steps=400, grasps_per_scene=16, checkpoint_every=400, rotate_z=False, log_every=1,
+    cfg = config(toy, tmp_path / "fit", model=FlowNetConfig.tiny(n_points=512), steps=400, grasps_per_scene=16, checkpoint_every=400, rotate_z=False, log_every=1,
                  optim={**OPTIM, "decay_steps": 400})
     with RunLog.create(tmp_path / "runs", command="train", config=cfg) as log:
         r = train(cfg, log=log)

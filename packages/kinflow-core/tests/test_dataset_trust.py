@@ -4,10 +4,9 @@ dataset depends on and every cross-reference; non-finite values are refused with
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -41,8 +40,24 @@ def _edit(path: Path, fn) -> None:
     path.write_text(json.dumps(d))
 
 
-def _kinflow(*args):
-    return subprocess.run([sys.executable, "-m", "kinflow.core.cli", *args], capture_output=True, text=True, timeout=300)
+@dataclasses.dataclass
+class _Done:
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def _kinflow(capsys, *args) -> _Done:
+    """The CLI in this process (its error handling included), as a user runs it."""
+    from kinflow.core.cli import main
+
+    try:
+        main(list(args))
+        code = 0
+    except SystemExit as e:
+        code = int(e.code or 0)
+    out = capsys.readouterr()
+    return _Done(code, out.out, out.err)
 
 
 def test_an_intact_dataset_verifies_and_checksums_its_meshes_and_settings(ds):
@@ -84,13 +99,13 @@ def test_scene_mesh_paths_must_stay_inside(ds, path):
     assert info.value.field == "objects[0].object.visual.path" and str(ds / "scenes" / "scene_000000.json") in str(info.value)
 
 
-def test_a_replaced_mesh_is_refused_when_loaded_and_named_by_verify(ds):
+def test_a_replaced_mesh_is_refused_when_loaded_and_named_by_verify(ds, capsys):
     (ds / "scenes" / "objects" / "box" / "visual.obj").write_text(TETRA[: len(TETRA) // 2])  # truncated
     with pytest.raises(SchemaError, match="does not match its sha256"):
         Dataset(ds).scene("scene_000000")
     problems = Dataset(ds).verify()
     assert any("visual.obj: checksum mismatch" in p for p in problems), problems
-    p = _kinflow("data", "verify", str(ds))
+    p = _kinflow(capsys, "data", "verify", str(ds))
     assert p.returncode == 1 and "visual.obj" in p.stderr and "Traceback" not in p.stderr
 
 
@@ -117,10 +132,10 @@ def test_a_malformed_manifest_is_one_error_naming_the_field(ds, edit, field):
     assert f"field '{field}" in str(info.value) and str(ds / "manifest.json") in str(info.value)
 
 
-def test_cli_on_a_malformed_manifest_exits_2_without_a_traceback(ds):
+def test_cli_on_a_malformed_manifest_exits_2_without_a_traceback(ds, capsys):
     _edit(ds / "manifest.json", lambda m: m.pop("scenes"))
     for cmd in ("verify", "info"):
-        p = _kinflow("data", cmd, str(ds))
+        p = _kinflow(capsys, "data", cmd, str(ds))
         assert p.returncode == 2 and "field 'scenes'" in p.stderr and "Traceback" not in p.stderr, p.stderr
 
 
@@ -143,7 +158,7 @@ def test_infinite_table_height_is_refused(ds):
         SceneSpec.load(scene)
 
 
-def test_a_scene_file_in_a_kinflow_folder_keeps_its_meshes_inside(ds):
+def test_a_scene_file_in_a_kinflow_folder_keeps_its_meshes_inside(ds, capsys):
     """`kinflow eval run --scene` / `scenes render` / `view` on a scene of a downloaded folder."""
     from kinflow.core._scene import folder_root
 
@@ -152,7 +167,7 @@ def test_a_scene_file_in_a_kinflow_folder_keeps_its_meshes_inside(ds):
     _edit(scene, lambda d: d["objects"][0]["object"]["visual"].update(path="../../../etc/hosts"))
     with pytest.raises(SchemaError, match="leaves"):
         SceneSpec.load(scene, root=folder_root(scene))
-    p = _kinflow("eval", "run", "--scene", str(scene), "--grasps", str(ds / "grasps" / "scene_000000" / "franka.npz"), "-o", str(ds.parent / "ev"))
+    p = _kinflow(capsys, "eval", "run", "--scene", str(scene), "--grasps", str(ds / "grasps" / "scene_000000" / "franka.npz"), "-o", str(ds.parent / "ev"))
     assert p.returncode == 2 and "objects[0].object.visual.path" in p.stderr and "Traceback" not in p.stderr, p.stderr[-2000:]
 
 

@@ -3,6 +3,8 @@ MuJoCo on >= 95 % of grasps (primitive objects; MJX on CPU compiles slowly, so o
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 from kinflow.core import GraspSet
@@ -98,7 +100,9 @@ def test_solver_caps_reach_each_backends_model(helpers):
 @pytest.mark.xfail(reason="MJX's slot queue (mjx_early_exit, off by default) lets the box fly off at the 100 N "
                           "-y pulse of grasp 3 (object_z -2 m, sim_unstable) where the fixed-batch program holds it, "
                           "since the judge's stiff object contacts (solref 0.001, condim 4); float32 sensitivity "
-                          "or a queue defect, not yet found", strict=False)
+                          "or a queue defect, not yet found; not run by default (170 s on a 2-core CPU for a "
+                          "known failure): KINFLOW_RUN_KNOWN_FAILURES=1 runs it",
+                   strict=False, run=bool(os.environ.get("KINFLOW_RUN_KNOWN_FAILURES")))
 def test_mjx_early_exit_matches_the_full_schedule(helpers):
     """Slots refilled as grasps are decided give the verdicts of running every grasp to the end, in
     fewer world-steps; rejected and failed grasps read the same as on the CPU."""
