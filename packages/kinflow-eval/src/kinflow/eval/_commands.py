@@ -94,6 +94,11 @@ def run(
     cfg = resolve_config(config, set_, quick)
     grasp_set = GraspSet.load(grasps)
     target = load_target(scene)
+    if grasp_set.gripper not in registry:
+        from kinflow.core import SchemaError
+
+        raise SchemaError(grasps, "gripper", f"grasps for '{grasp_set.gripper}', which is not installed "
+                          f"(grippers: {', '.join(registry.names())})")
     spec = registry.get(grasp_set.gripper)
     base_dir = scene.resolve().parent
     names = PROTOCOLS if protocol == "all" else (protocol,)
