@@ -19,6 +19,19 @@ def shared_assets(sub: str = "") -> Path:
     return path
 
 
+def run_cli(capsys, *args) -> tuple[int, str, str]:
+    """``kinflow ARGS`` in this process, its error handling included: (exit code, stdout, stderr)."""
+    from kinflow.core.cli import main
+
+    try:
+        main([str(a) for a in args])
+        code = 0
+    except SystemExit as e:
+        code = int(e.code or 0)
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
 def gripper_names() -> list[str]:
     from kinflow.core import registry
 

@@ -9,9 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from kinflow_testing import toy_dataset
-
-from kinflow.core.cli import main
+from kinflow_testing import run_cli, toy_dataset
 
 GOOD_GRASPS = "grasps/scene_000000/franka.npz"
 GOOD_SCENE = "scenes/scene_000000.json"
@@ -23,13 +21,8 @@ def toy(tmp_path_factory) -> Path:
 
 
 def _kinflow(capsys, *args) -> tuple[int, str]:
-    try:
-        main([str(a) for a in args])
-        code = 0
-    except SystemExit as e:
-        code = int(e.code or 0)
-    out = capsys.readouterr()
-    return code, out.out + out.err
+    code, out, err = run_cli(capsys, *args)
+    return code, out + err
 
 
 def _scene(toy, tmp, edit) -> Path:

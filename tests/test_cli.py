@@ -3,20 +3,13 @@
 from __future__ import annotations
 
 import pytest
-from kinflow_testing import gripper_names
+from kinflow_testing import gripper_names, run_cli
 
 from kinflow.core import read_run
-from kinflow.core.cli import main
 
 
 def run(capsys, *args) -> tuple[int, str, str]:
-    try:
-        main(list(args))
-        code = 0
-    except SystemExit as e:
-        code = int(e.code or 0)
-    out = capsys.readouterr()
-    return code, out.out, out.err
+    return run_cli(capsys, *args)
 
 
 @pytest.fixture(autouse=True)

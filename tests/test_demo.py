@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from kinflow.core import Dataset, GraspSet, read_run
-from kinflow.core.cli import main
+from kinflow_testing import run_cli
 
 GRIPPERS = ("franka", "viperx")  # the two jaws: a hand's contact matching alone doubles the run (the default is franka,dexee)
 MODES = {"plain": "none", "guided": "collision-aware"}
@@ -145,13 +145,8 @@ def test_the_viewer_opens_the_demo_report(demo_run):
 
 
 def _cli(capsys, *args) -> tuple[int, str]:
-    try:
-        main(list(args))
-        code = 0
-    except SystemExit as e:
-        code = int(e.code or 0)
-    out = capsys.readouterr()
-    return code, " ".join((out.out + out.err).split())
+    code, out, err = run_cli(capsys, *args)
+    return code, " ".join((out + err).split())
 
 
 @pytest.fixture

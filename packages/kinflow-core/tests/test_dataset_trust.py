@@ -10,7 +10,7 @@ import json
 from pathlib import Path
 
 import pytest
-from kinflow_testing import toy_dataset
+from kinflow_testing import run_cli, toy_dataset
 
 from kinflow.core import SceneSpec, SchemaError, write_manifest
 from kinflow.core._dataset import Dataset, DatasetError
@@ -48,16 +48,7 @@ class _Done:
 
 
 def _kinflow(capsys, *args) -> _Done:
-    """The CLI in this process (its error handling included), as a user runs it."""
-    from kinflow.core.cli import main
-
-    try:
-        main(list(args))
-        code = 0
-    except SystemExit as e:
-        code = int(e.code or 0)
-    out = capsys.readouterr()
-    return _Done(code, out.out, out.err)
+    return _Done(*run_cli(capsys, *args))
 
 
 def test_an_intact_dataset_verifies_and_checksums_its_meshes_and_settings(ds):
