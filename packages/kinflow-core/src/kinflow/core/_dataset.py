@@ -28,7 +28,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ._errors import KinflowError
-from ._scene import GraspSet, SceneSpec, atomic_write_bytes, numpy_load_error, outside
+from ._scene import GraspSet, SceneSpec, atomic_write_bytes, first_error, numpy_load_error, outside
 
 FORMAT = "kinflow-dataset"
 VERSION = 1
@@ -197,10 +197,8 @@ class _Manifest(BaseModel):
 
 
 def _manifest_error(path: Path, exc: ValidationError) -> "DatasetError":
-    err = exc.errors()[0]
-    field = ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in err["loc"]).replace(".[", "[")
-    more = f" (+{len(exc.errors()) - 1} more)" if len(exc.errors()) > 1 else ""
-    return DatasetError(f"{path}: field '{field}': {err['msg']}{more}")
+    field, msg = first_error(exc)
+    return DatasetError(f"{path}: field '{field}': {msg}")
 
 
 class Dataset:

@@ -31,14 +31,20 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
+def first_error(exc: ValidationError) -> tuple[str, str]:
+    """(field, message) of a pydantic error's first entry: ``objects[0].pose.pos[1]``, "... (+2 more)"."""
+    err = exc.errors()[0]
+    field = ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in err["loc"]).replace(".[", "[")
+    more = f" (+{len(exc.errors()) - 1} more)" if len(exc.errors()) > 1 else ""
+    return field, f"{err['msg'].removeprefix('Value error, ')}{more}"
+
+
 def _validate(cls, data, source):
     try:
         return cls.model_validate(data)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        field = ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in err["loc"]).replace(".[", "[")
-        more = f" (+{len(exc.errors()) - 1} more)" if len(exc.errors()) > 1 else ""
-        raise SchemaError(source, field or None, f"{err['msg'].removeprefix('Value error, ')}{more}") from None
+        field, msg = first_error(exc)
+        raise SchemaError(source, field or None, msg) from None
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
