@@ -25,7 +25,7 @@ def trained(tmp_path_factory):
 
 
 def test_benchmark_refuses_a_gripper_the_model_lacks(trained):
-    from kinflow.datagen._benchmark import run_benchmark
+    from kinflow.pipeline._benchmark import run_benchmark
 
     toy, ckpt, root = trained
     with pytest.raises(ValueError, match="the model has no \\['shadow'\\]"):
@@ -82,7 +82,7 @@ def test_scenes_without_a_grasp_in_the_data_are_left_out(trained, tmp_path):
     the gripper is skipped and counted, unless all_scenes."""
     import shutil
 
-    from kinflow.datagen._benchmark import run_benchmark
+    from kinflow.pipeline._benchmark import run_benchmark
 
     toy, ckpt, _ = trained
     data = tmp_path / "data"

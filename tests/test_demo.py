@@ -14,10 +14,12 @@ import pytest
 
 from kinflow.core import Dataset, GraspSet, read_run
 from kinflow_testing import run_cli
+from test_viewer import _frames_the_objects
 
 GRIPPERS = ("franka", "viperx")  # the two jaws: a hand's contact matching alone doubles the run (the default is franka,dexee)
 MODES = {"plain": "none", "guided": "collision-aware"}
 N = 8  # --samples
+FRESH, FRESH_TARGET = 1, 6  # the installed models' fresh scenes and lift-tested grasps per scene
 MIN_HELD = 12  # the demo's default on the CPU
 LINE = re.compile(r"^(\w+)\s+(none|collision-aware) guidance\s+success\s+([\d.]+) % \[([\d.–]+), ([\d.–]+)\]"
                   r"\s+collision\s+([\d.]+) %\s+NJD (–|[\d.]+)$", re.M)
@@ -38,7 +40,8 @@ def demo_run(tmp_path_factory):
     env = {**os.environ, "KINFLOW_RUNS": str(tmp / "runs"), "COLUMNS": "160"}
     p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "demo", "-o", str(out), "--scenes", "3",
                         "--grippers", ",".join(GRIPPERS),
-                        "--minutes", "0.4", "--candidates", "32", "--points", "768", "--samples", str(N)],
+                        "--minutes", "0.4", "--candidates", "32", "--points", "768", "--samples", str(N),
+                        "--fresh-scenes", str(FRESH), "--fresh-target", str(FRESH_TARGET)],
                        capture_output=True, text=True, env=env, timeout=1500)
     assert p.returncode == 0, p.stdout[-4000:] + p.stderr[-4000:]
     return out, p.stdout
@@ -94,6 +97,7 @@ def test_demo_writes_a_complete_report(demo_run):
 
     # pictures: held-out + two training scenes, the loss curve, grasps of every sampled set
     img = rep["images"]
+    assert img["shipped"] == [f"shipped-{g}-grasps.png" for g, r in rep["shipped"]["rows"].items() if r["model"]]
     assert img["scenes"] == ["scene-heldout.png", "scene-train-scene_000000.png", "scene-train-scene_000001.png"]
     assert img["training"] == ["loss.png"]
     assert img["grasps"] == [f"{g}-{m}-grasps.png" for g in GRIPPERS for m in MODES]
@@ -112,12 +116,51 @@ def test_demo_writes_a_complete_report(demo_run):
     assert demo_log.metadata["command"] == "demo" and demo_log.metadata["status"] == "ok"
     assert demo_log.config["samples"] == N and demo_log.config["grippers"] == list(GRIPPERS)
     stages = [e["fields"]["stage"] for e in demo_log.events if e["kind"] == "stage" and "seconds" in e["fields"]]
-    assert stages == ["data", "train", "sample", "eval", "report"]
+    assert stages == ["shipped", "data", "train", "sample", "eval", "report"]
     assert len([e for e in demo_log.events if e["kind"] == "sampled"]) == len(GRIPPERS) * len(MODES)
     (final,) = [e for e in demo_log.events if e["kind"] == "results"]
     assert final["fields"]["results"] == rep["results"]
     assert {m["values"]["gripper"] for m in demo_log.metrics if m["values"].get("stage") == "scene"} == set(GRIPPERS)
     assert train_log.metadata["command"] == "train" and len(train_log.metric("loss")[0]) > 0
+
+
+@pytest.mark.slow
+def test_demo_first_judges_the_installed_models_on_fresh_scenes(demo_run):
+    from kinflow.core import registry
+    from kinflow.core.train._models import installed_models
+
+    out, stdout = demo_run
+    report = out / "report"
+    rep = json.loads((report / "report.json").read_text())
+    sh = rep["shipped"]
+    models = installed_models()
+    # every gripper with joints has a row: the first installed model that knows it, or none
+    assert set(sh["rows"]) == {g for g in registry.names() if registry.get(g).n_dofs}
+    for g, row in sh["rows"].items():
+        first = next((m.name for m in models if g in m.grippers), None)
+        assert row["model"] == first, g
+        if first is None:
+            continue
+        assert row["scenes"] == FRESH and 0 < row["lift_tested"] <= FRESH_TARGET and row["sampled"] >= row["lift_tested"]
+        assert row["success_rate"] == row["held"] / row["lift_tested"] and row["raw_rate"] == row["held"] / row["sampled"]
+        grasps = sorted((report / "shipped" / first / "grasps").glob(f"{g}-*.npz"))
+        assert len(grasps) == FRESH
+        gs = GraspSet.load(grasps[0])
+        assert len(gs) == row["lift_tested"] and int((gs.labels == 1).sum()) == row["held"]
+        assert list(gs.labels) == [int(c == 0) for c in gs.extra["outcome_lift"]]
+        printed = re.search(rf"^{g}\s+model {first}\s+success\s+([\d.]+) %", stdout, re.M)
+        assert printed and printed[1] == _pct(row["success_rate"]), stdout[-3000:]
+    assert sh["rows"]["franka"]["model"] == "jaws-small"  # kinflow-models ships it
+    assert sh["rows"]["franka"]["paper"] == {"me": 97.9, "njd": 0.247, "se": 98.1}
+    # fresh objects: a procedural library no training set of the shipped models is drawn from
+    fresh = Dataset(sh["models"]["jaws-small"]["data"])
+    assert fresh.scene_ids("test") == sh["scenes"] and len(sh["scenes"]) == FRESH
+    assert sh["object_seed"] >= 1000 and all(fresh.scene(sid).objects for sid in sh["scenes"])
+    md = (report / "README.md").read_text()
+    assert "## The installed models on fresh scenes" in md and "| paper ME success % / NJD |" in md
+    assert "| franka | jaws-small |" in md and "97.9 / 0.247 | 98.1 |" in md
+    assert "reference protocol" in md
+    assert (report / "shipped" / "jaws-small" / "benchmark.md").is_file()
 
 
 @pytest.mark.slow
@@ -138,6 +181,7 @@ def test_the_viewer_opens_the_demo_report(demo_run):
             assert (v.n_grasps, v.n_steps) == (N, 21) and v.gui["colour_by"].value == "lift"
             assert "collision-aware" in v.data.title and g in v.data.title
             assert "t = 0.99" in v.gui["info"].content
+            _frames_the_objects(v)  # the held-out scene fills the view, not the table
             v.select(0, step=0)
             assert "t = 0.00" in v.gui["info"].content
         finally:

@@ -81,7 +81,8 @@ def venv(dist, tmp_path_factory) -> Path:
 
 
 def test_every_package_has_its_wheel_sdist_and_changelog(dist):
-    assert {"kinflow-core", "kinflow-grippers", "kinflow-eval", "kinflow-datagen", "kinflow-gripper-leap"} <= set(dist)
+    assert {"kinflow-core", "kinflow-grippers", "kinflow-eval", "kinflow-datagen", "kinflow-models", "kinflow",
+            "kinflow-gripper-leap"} <= set(dist)
     for name, (wheel, sdist) in dist.items():
         version = _version(name)
         changelog = (PROJECTS[name] / "CHANGELOG.md").read_text()
@@ -96,6 +97,30 @@ def test_every_package_has_its_wheel_sdist_and_changelog(dist):
             text = whl.read(meta).decode()
         assert f"Name: {name}\n" in text and f"Version: {version}\n" in text
         assert re.search(r"^License-Expression: Apache-2.0$", text, re.M), f"{wheel.name}: not Apache-2.0"
+
+
+def test_the_meta_package_is_every_package_plus_the_pipeline_commands(dist):
+    """``pip install kinflow`` pulls in every package of the workspace (plugins stay separate) and
+    brings ``kinflow demo`` / ``kinflow benchmark`` through the same entry point as the others'."""
+    with zipfile.ZipFile(dist["kinflow"][0]) as whl:
+        names = whl.namelist()
+        meta = whl.read(next(n for n in names if n.endswith(".dist-info/METADATA"))).decode()
+        eps = whl.read(next(n for n in names if n.endswith(".dist-info/entry_points.txt"))).decode()
+    required = {re.split(r"[<>=!~ ;\[]", line.split(": ", 1)[1])[0] for line in meta.splitlines()
+                if line.startswith("Requires-Dist: ")}
+    packages = {n for n in PROJECTS if (PROJECTS[n].parent.name == "packages" and n != "kinflow")}
+    assert packages == {"kinflow-core", "kinflow-grippers", "kinflow-eval", "kinflow-datagen", "kinflow-models"}
+    assert packages <= required and not any(r.startswith("kinflow-gripper-") for r in required)
+    for n in packages:  # each range admits the workspace's version of the package
+        (spec,) = [line.split(": ", 1)[1][len(n):] for line in meta.splitlines() if re.match(rf"Requires-Dist: {n}[<>=]", line)]
+        low = re.search(r">=([\d.]+)", spec)[1]
+        high = re.search(r"<([\d.]+)", spec)[1]
+        version = tuple(map(int, _version(n).split(".")))
+        assert tuple(map(int, low.split("."))) <= version < tuple(map(int, high.split("."))), (n, spec)
+    assert "[kinflow.commands]" in eps and "pipeline = kinflow.pipeline._commands" in eps
+    assert "kinflow/pipeline/_demo.py" in names and not any(n.startswith("kinflow/__init__") for n in names)
+    with zipfile.ZipFile(dist["kinflow-datagen"][0]) as whl:  # the data package no longer trains or evaluates
+        assert not any("_demo" in n or "_benchmark" in n for n in whl.namelist())
 
 
 def test_scoring_install_evaluates_a_grasp_file(venv, tmp_path):

@@ -200,6 +200,29 @@ def demo_report(root, cloud):
 DEMO_LIFT = [0, 3, 0, 1, 4]  # held, lost contact, held, collision, dropped
 
 
+def _frames_the_objects(v):
+    """The browser starts looking at the objects from above the table, close enough that they fill
+    the view (not the whole table): every object point lies inside the view cone, and their
+    bounding sphere takes at least a third of the view's height."""
+    from kinflow.core._viewer import CAMERA_FOV
+
+    pos, look, radius = v.camera
+    np.testing.assert_allclose(v.server.initial_camera.position, pos)
+    np.testing.assert_allclose(v.server.initial_camera.look_at, look)
+    pts = v.data.points[v.data.point_object >= 0]
+    assert np.linalg.norm(pts.mean(axis=0) - look) < radius
+    axis = (look - pos) / np.linalg.norm(look - pos)
+    rel = pts - pos
+    angle = np.arccos(np.clip(rel @ axis / np.linalg.norm(rel, axis=1), -1, 1))
+    assert angle.max() < CAMERA_FOV / 2, "an object point lies outside the view"
+    assert pos[2] > look[2] + 0.2 * np.linalg.norm(pos - look), "the camera does not look down at the table"
+    half = np.linalg.norm(pos - look) * np.tan(CAMERA_FOV / 2)
+    extent = np.linalg.norm(np.ptp(pts, axis=0)) / 2  # the objects' bounding sphere
+    assert extent / half > 1 / 3, f"the objects take {extent / half:.0%} of the view's half-height"
+    table = v.data.scene.table.half_extents[0]
+    assert half < table, "the view is framed on the whole table, not the objects"
+
+
 def test_demo_report(tmp_path, files, open_view):
     pytest.importorskip("kinflow.eval")
     from kinflow.eval import Outcome
@@ -215,6 +238,7 @@ def test_demo_report(tmp_path, files, open_view):
     assert [tuple(v.handles[f"/grasps/{i:05d}"].color) for i in range(N)] == [
         OUTCOME_COLOURS[Outcome(c).name] for c in DEMO_LIFT]
     assert "t = 0.99" in v.gui["info"].content  # the sampler's last step, not 1
+    _frames_the_objects(v)
     v.select(1, step=1)
     assert "t = 0.33" in v.gui["info"].content and "lost_contact" in v.gui["info"].content
     v.gui["colour_by"].value = "labels"

@@ -402,6 +402,7 @@ class ViewerHandle:
     n_total: int = 0
     n_steps: int = 0
     selected: int = 0
+    camera: tuple | None = None  # (position, look_at, radius) the browser starts at
     _mesher: Any = None
     _flow_links: np.ndarray | None = None  # (n, T, L, 4, 4) link poses along each flow path
     _lock: Any = dataclasses.field(default_factory=threading.RLock)  # GUI callbacks run in a thread pool
@@ -495,6 +496,35 @@ def _flow_arrays(g: GraspSet) -> int:
     if "path_times" in g.extra and g.extra["path_times"].shape != P.shape[:2]:
         raise ViewerError(f"grasp file: extra.path_times must be (N, T) = {P.shape[:2]}, got {g.extra['path_times'].shape}")
     return P.shape[1]
+
+
+CAMERA_FOV = 75.0 * np.pi / 180.0  # viser's default vertical field of view
+CAMERA_MARGIN = 0.05  # m around the objects: a gripper near them stays in view
+CAMERA_DIRECTION = np.array([1.0, -1.0, 0.9]) / np.linalg.norm([1.0, -1.0, 0.9])  # from the target, ≈ 40° up
+
+
+def frame_camera(data: ViewData) -> tuple[np.ndarray, np.ndarray, float]:
+    """Where the browser's camera starts: (position, look_at, radius), looking down at the objects
+    (their cloud points, else their poses, else the whole cloud, else the grasps) with a gripper's
+    margin around them, so that they fill the view rather than the whole table."""
+    on = None
+    if data.points is not None and data.point_object is not None:
+        on = data.point_object >= 0
+    if on is not None and on.any():
+        core = data.points[on]
+    elif data.scene is not None and data.scene.objects:
+        core = np.array([p.pose.matrix()[:3, 3] for p in data.scene.objects])
+    elif data.points is not None and len(data.points):
+        core = data.points
+    elif data.grasps is not None and len(data.grasps):
+        core = data.grasps.poses[:, :3, 3]
+    else:
+        return np.array([0.6, -0.6, 0.5]), np.zeros(3), 0.3
+    lo, hi = core.min(axis=0), core.max(axis=0)
+    look = (lo + hi) / 2
+    radius = float(np.linalg.norm(hi - lo)) / 2 + CAMERA_MARGIN
+    dist = 1.1 * radius / np.sin(CAMERA_FOV / 2)
+    return look + dist * CAMERA_DIRECTION, look, radius
 
 
 def _build_scene(v: ViewerHandle, data: ViewData) -> None:
@@ -608,6 +638,9 @@ def view(path: str | Path, *, scene=None, cloud=None, grasps=None, gripper: str 
         server.scene.set_up_direction("+z")
         shown = "localhost" if host in ("0.0.0.0", "127.0.0.1", "") else host
         v = ViewerHandle(server, f"http://{shown}:{server.get_port()}", data)
+        v.camera = frame_camera(data)
+        server.initial_camera.position, server.initial_camera.look_at = v.camera[0], v.camera[1]
+        server.initial_camera.up = (0.0, 0.0, 1.0)
         _build_scene(v, data)
         if data.grasps is not None:
             _build_grasps(v, data, max_grasps)

@@ -13,17 +13,14 @@ import typer
 from kinflow.core import KinflowError, SceneSpec, atomic_write_bytes, hookimpl
 from kinflow.core._scene import folder_root
 
+from ._scenes import scene_seed
+
 scenes_app = typer.Typer(help="Generate and look at cluttered tabletop scenes.", no_args_is_help=True)
 
 
 @hookimpl
 def kinflow_commands(app: typer.Typer) -> None:
     app.add_typer(scenes_app, name="scenes")
-
-
-def scene_seed(seed: int, index: int) -> int:
-    """The seed of scene ``index`` of a run seeded ``seed`` (independent of how many scenes are made)."""
-    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
 
 
 def _library(objects: str, seed: int, hulls: str, progress):

@@ -1,8 +1,7 @@
-"""``kinflow datagen`` (validated grasp data for any gripper) and ``kinflow data info|verify|render``."""
+"""``kinflow datagen`` (validated grasp data for any gripper), ``kinflow data info|verify|render`` and ``kinflow grippers check``."""
 
 from __future__ import annotations
 
-import enum
 import json
 import time
 from pathlib import Path
@@ -18,8 +17,6 @@ data_app = typer.Typer(help="Inspect and check kinflow datasets.", no_args_is_he
 @hookimpl
 def kinflow_commands(app: typer.Typer) -> None:
     app.command("datagen")(datagen)
-    app.command("demo")(demo)
-    app.command("benchmark")(benchmark)
     app.add_typer(data_app, name="data")
     for group in app.registered_groups:  # the core CLI's `kinflow grippers` group gets the doctor
         if group.name == "grippers":
@@ -236,138 +233,6 @@ def render(
         path = render_dataset_grasps(ds, scene, gripper, out, n=n, seed=seed)
         log.event("artifact", f"wrote {path}", path=str(path))
     console.print(f"wrote {path}  (run log: {log.path})")
-
-
-class Device(enum.StrEnum):
-    cpu = "cpu"
-    gpu = "gpu"
-
-
-def _demo_grippers(arg: str) -> tuple[str, ...]:
-    """--grippers: known names with joints, each once, in the given order."""
-    from kinflow.core import KinflowError, registry
-
-    names = tuple(dict.fromkeys(s.strip() for s in arg.split(",") if s.strip()))
-    if not names:
-        raise typer.BadParameter("expected comma-separated gripper names, e.g. franka,dexee", param_hint="'--grippers'")
-    for n in names:
-        try:
-            spec = registry.get(n)
-        except KinflowError as exc:
-            raise typer.BadParameter(str(exc), param_hint="'--grippers'") from None
-        if not spec.n_dofs:
-            raise typer.BadParameter(f"gripper '{n}' has no joints; the demo trains grippers that grasp",
-                                     param_hint="'--grippers'")
-    return names
-
-
-def _need_gpu() -> None:
-    """Fail at once when JAX has no GPU backend (the GPU run would silently fall back to the CPU)."""
-    import jax
-
-    try:
-        n = len(jax.devices("gpu"))
-    except RuntimeError:
-        n = 0
-    if not n:
-        raise typer.BadParameter(f"JAX has no GPU backend here (it runs on {jax.default_backend()}); install JAX with "
-                                 "CUDA (pip install 'jax[cuda12]') or use --device cpu", param_hint="'--device'")
-
-
-def demo(
-    out: Path = typer.Option(Path("kinflow-demo"), "-o", "--out", help="working and report folder"),
-    scenes: Optional[int] = typer.Option(None, "--scenes", min=1, help="training scenes made first, before any extra "
-                                         "ones for a gripper short of held grasps (default 4; 16 with --device gpu)"),
-    grippers: str = typer.Option("franka,dexee", "--grippers", help="comma-separated gripper names"),
-    minutes: float = typer.Option(3.0, "--minutes", min=0.01, help="training time budget"),
-    device: Device = typer.Option(Device.cpu, "--device", case_sensitive=False,
-                                  help="cpu: the small run (tiny network, quick judge protocol, MuJoCo processes); "
-                                  "gpu: GPU-sized (reference network, 512 candidates, 128 grasps per scene, 256 "
-                                  "samples, the MuJoCo Warp judge (MJX without kinflow-eval[warp]) with the reference protocol); needs "
-                                  "JAX with a GPU backend"),
-    seed: int = typer.Option(0, "--seed"),
-    candidates: Optional[int] = typer.Option(None, min=1, help="sampled grasps per object and gripper (default 48; 512 with --device gpu)"),
-    points: Optional[int] = typer.Option(None, min=64, help="points per scene cloud (default 2048; 8192 with --device gpu)"),
-    samples: Optional[int] = typer.Option(None, min=1, help="grasps sampled per gripper on the held-out scene "
-                                          "(default 32; 256 with --device gpu)"),
-    min_held: Optional[int] = typer.Option(None, "--min-held", min=1, help="held grasps each gripper needs before "
-                                           "training; extra scenes are made until it has them (default 12; 64 with --device gpu)"),
-) -> None:
-    """The whole pipeline, small: scenes → grasp data → training → sampling → evaluation → report."""
-    from pydantic import ValidationError
-
-    from kinflow.core.cli import console
-
-    from ._demo import DemoConfig, run_demo
-    from ._demo_report import result_line
-
-    names = _demo_grippers(grippers)
-    if device == Device.gpu:
-        _need_gpu()
-    try:
-        cfg = DemoConfig.for_device(device.value, scenes=scenes, grippers=names, minutes=minutes, seed=seed,
-                                    candidates=candidates, points=points, samples=samples, min_held=min_held)
-    except ValidationError as exc:
-        e = exc.errors()[0]
-        field = str(e["loc"][0]) if e["loc"] else "points"
-        raise typer.BadParameter(e["msg"].removeprefix("Value error, "),
-                                 param_hint=f"'--{field.replace('_', '-')}'") from None
-    rep = run_demo(out, cfg, console)
-    console.rule("kinflow demo: done")
-    for g, r in rep["results"].items():
-        for mode, e in r.items():
-            console.print(result_line(g, mode, e), markup=False, highlight=False)
-    report = out / "report"
-    console.print(f"report: {report / 'README.md'}  ({rep['timings']['total_s'] / 60:.1f} min; "
-                  f"run logs in {report / 'logs'}; view it: kinflow view {report})", markup=False, highlight=False)
-
-
-def benchmark(
-    checkpoint: Path = typer.Option(..., "--checkpoint", help="a model checkpoint (.npz)"),
-    data: Path = typer.Option(..., "--data", help="a dataset folder whose scenes are evaluated"),
-    out: Path = typer.Option(Path("benchmark"), "-o", "--out", help="folder for benchmark.json / benchmark.md"),
-    gripper: str = typer.Option("", "--gripper", help="grippers to evaluate (default: every one the model knows)"),
-    split: str = typer.Option("test", "--split", help="dataset split: test (held-out scenes), train, or all"),
-    scenes: int = typer.Option(0, "--scenes", help="at most this many scenes (0: all of the split)"),
-    target: int = typer.Option(100, "--target", help="collision-free grasps lift-tested per scene (paper: 100)"),
-    batch: int = typer.Option(100, "--batch", help="grasps sampled per round"),
-    rounds: int = typer.Option(5, "--rounds", help="sampling rounds per scene at most"),
-    seed: int = typer.Option(0, "--seed"),
-    quick: bool = typer.Option(False, "--quick", help="short simulations (smoke runs; never in a results table)"),
-    all_scenes: bool = typer.Option(False, "--all-scenes", help="also scenes whose data holds no grasp for the "
-                                    "gripper (left out by default, as the paper's test set holds graspable objects only)"),
-) -> None:
-    """The paper's protocol for a checkpoint: sample until --target grasps per scene are collision-free,
-    lift-test them; success with a 95 % CI, NJD, raw and collision rates per gripper."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    from kinflow.core.cli import console, run_log
-
-    from ._benchmark import run_benchmark
-
-    names = [s.strip() for s in gripper.split(",") if s.strip()] or None
-    if target < 1 or batch < 1 or rounds < 1:
-        raise typer.BadParameter("--target, --batch and --rounds must be at least 1")
-    sp = None if split == "all" else split
-    settings = {"checkpoint": str(checkpoint), "data": str(data), "split": split, "target": target, "batch": batch,
-                "rounds": rounds, "seed": seed, "quick": quick, "grippers": names, "all_scenes": all_scenes}
-    with run_log("benchmark", settings) as log, Progress(TextColumn("{task.description}"), BarColumn(),
-                                                          MofNCompleteColumn(), TimeElapsedColumn(), console=console) as bar:
-        task = bar.add_task("benchmark (sample, collision check, lift test)", total=None)
-
-        def progress(g, sid, row, total):
-            bar.update(task, total=total)
-            bar.advance(task)
-            log.event("scene", f"{g} {sid}: {row['held']} of {row['lift_tested']} held", **row)
-
-        report = run_benchmark(checkpoint, data, out, grippers=names, split=sp, scenes=scenes or None, target=target,
-                               batch=batch, max_rounds=rounds, seed=seed, quick=quick, progress=progress,
-                               all_scenes=all_scenes)
-        log.event("benchmark", "done", **{k: v for k, v in report.items() if k != "scenes"})
-    from ._benchmark import markdown
-
-    console.print(markdown(report))
-    console.print(f"[green]benchmark[/]: {out}/benchmark.md  (run log: {log.path})")
 
 
 def grippers_check(

@@ -252,3 +252,8 @@ def generate_scene(objects: Sequence[ObjectSpec], seed: int, config: SceneConfig
         warnings.warn(message, DatagenWarning, stacklevel=2)
     return SceneSpec(id=sid, table=config.table, objects=placed, seed=seed,
                      provenance=provenance, removed=removed)
+
+
+def scene_seed(seed: int, index: int) -> int:
+    """The seed of scene ``index`` of a run seeded ``seed`` (independent of how many scenes are made)."""
+    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0])

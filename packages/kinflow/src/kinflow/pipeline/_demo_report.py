@@ -1,4 +1,5 @@
-"""The demo's report: PNG renders (scenes, loss curve, sampled grasps) and the Markdown page."""
+"""The demo's report: PNG renders (the shipped model's grasps on fresh scenes, scenes, loss curve,
+sampled grasps) and the Markdown page."""
 
 from __future__ import annotations
 
@@ -33,6 +34,33 @@ def _loss_png(log_path: Path, out: Path) -> Path | None:
     return save_figure(fig, out, 110)
 
 
+def render_shipped(report_dir: Path, shipped: dict) -> list[str]:
+    """Per gripper a shipped model knows: up to four held and four failed grasps on the fresh scene
+    with the most held ones (their lift-test verdicts as captions)."""
+    from kinflow.core import Dataset, GraspSet, Layout, registry
+    from kinflow.eval import render_grasps
+
+    names = []
+    for g, row in shipped["rows"].items():
+        if row.get("model") is None:
+            continue
+        info = shipped["models"][row["model"]]
+        folder = report_dir / "shipped" / row["model"] / "grasps"
+        sets = {p.stem.removeprefix(f"{g}-"): GraspSet.load(p) for p in sorted(folder.glob(f"{g}-*.npz"))}
+        if not sets:
+            continue
+        sid, gs = max(sets.items(), key=lambda kv: int((kv[1].labels == 1).sum()))
+        held = gs.labels == 1
+        idx = [int(i) for i in np.flatnonzero(held)[:GRASP_PANELS]] + [int(i) for i in np.flatnonzero(~held)[:GRASP_PANELS]]
+        ds = Dataset(info["data"])
+        p = render_grasps(ds.scene(sid), registry.get(g), gs, idx, report_dir / f"shipped-{g}-grasps.png",
+                          labels=["held" if held[i] else str(gs.extra["reason_lift"][i]) for i in idx],
+                          base_dir=Layout(ds.root).scenes_dir,
+                          title=f"{g}, model {row['model']}: {int(held.sum())} of {len(gs)} held on fresh scene {sid}")
+        names.append(p.name)
+    return names
+
+
 def render_report(report_dir: Path, out: Path, cfg, data: dict, train_log: Path, scene, cloud, held_dir: Path,
                   results: dict) -> dict[str, list[str]]:
     """Write the report's PNGs; returns their file names by kind (``scenes``, ``training``, ``grasps``)."""
@@ -40,8 +68,7 @@ def render_report(report_dir: Path, out: Path, cfg, data: dict, train_log: Path,
     from kinflow.core._dataset import Layout
     from kinflow.eval import render_grasps
 
-    from ._pointcloud import PointCloud
-    from ._render import render_scene
+    from kinflow.datagen import PointCloud, render_scene
 
     images = {"scenes": [], "training": [], "grasps": []}
     images["scenes"].append(render_scene(scene, cloud, report_dir / "scene-heldout.png", base_dir=held_dir).name)
@@ -92,12 +119,54 @@ def _judge(rep: dict) -> str:
     return f"Judged by kinflow-eval ({j['backend']}) with the reference protocol (`EvalConfig()`)."
 
 
+def shipped_line(g: str, row: dict) -> str:
+    """One line of the summary the demo prints for an installed model on the fresh scenes."""
+    paper = row.get("paper")
+    ref = f"  (paper: {paper['me']:.1f} %)" if paper else ""
+    if row.get("model") is None:
+        return f"{g:8s} no installed model knows it{ref}"
+    lo, hi = row["success_ci95"]
+    return (f"{g:8s} model {row['model']:12s} success {_pct(row['success_rate']):>5s} % [{_pct(lo)}, {_pct(hi)}] "
+            f"over {row['scenes']} fresh scenes  NJD {_njd(row['njd'])}{ref}")
+
+
+def _shipped_lines(rep: dict) -> list[str]:
+    sh = rep["shipped"]
+    if not sh["models"]:
+        return ["No installed model knows these grippers (`pip install kinflow-models`), or `fresh_scenes` is 0.", ""]
+    n, target = len(sh["scenes"]), rep["config"]["fresh_target"]
+    lines = ["## The installed models on fresh scenes", "",
+             f"{n} procedural scenes of objects no shipped model was trained on (procedural seed "
+             f"{sh['object_seed']}), judged with the reference protocol (`EvalConfig()`, "
+             f"{rep['judge']['backend']} judge): grasps sampled with collision-aware guidance in rounds of 100 until "
+             f"{target} per scene are collision-free (the paper: 100), those lift-tested. The interval is a "
+             "scene-level bootstrap. Objects a gripper cannot hold are not left out (these scenes have no grasp "
+             "data to tell), so the rates are a lower bound of the paper's kind of number.", "",
+             "| gripper | model | success % [95 % CI] | NJD | raw % | collisions before filtering % | held / lift-tested "
+             "| paper ME success % / NJD | paper SE success % |",
+             "|---|---|---|---:|---:|---:|---:|---:|---:|"]
+    for g, r in sh["rows"].items():
+        p = r.get("paper")
+        paper = f"{p['me']:.1f} / {p['njd']:.3f} | {p['se']:.1f}" if p else "– | –"
+        if r.get("model") is None:
+            lines.append(f"| {g} | none installed | – | – | – | – | – | {paper} |")
+            continue
+        lo, hi = r["success_ci95"]
+        lines.append(f"| {g} | {r['model']} | {_pct(r['success_rate'])} [{_pct(lo)}, {_pct(hi)}] | {_njd(r['njd'])} | "
+                     f"{_pct(r['raw_rate'])} | {_pct(r['collision_rate'])} | {r['held']} / {r['lift_tested']} | {paper} |")
+    lines += ["", "Paper: its Table I (ME: the multi-embodiment model; SE: single-embodiment models), 10 held-out "
+              "scenes × 100 collision-free grasps. Per-model tables: "
+              + ", ".join(f"[`{m['benchmark']}`]({m['benchmark']})" for m in sh["models"].values()) + ".", ""]
+    return lines
+
+
 def markdown(rep: dict) -> str:
     t, tr, d = rep["timings"], rep["training"], rep["dataset"]
     loss = "–" if tr["final_loss"] is None else f"{tr['final_loss']:.3g}"
     cfg = rep["config"]
     first = "" if tr.get("first_step_s") is None else f", of which the first step, compiling, took {tr['first_step_s']:.0f} s"
-    lines = ["# kinflow demo report", "",
+    lines = ["# kinflow demo report", ""] + _shipped_lines(rep) + [
+             "## The short pipeline", "",
              f"Trained the {tr['model']} flow network on {', '.join(rep['trained_on'])} for {tr['steps']} "
              f"step{'' if tr['steps'] == 1 else 's'} ({cfg['minutes']:g} min budget{first}; final loss {loss}); "
              f"sampled {cfg['samples']} grasps per gripper on a "
@@ -121,9 +190,14 @@ def markdown(rep: dict) -> str:
         lines.append(f"| {g} | {int(y.get('scenes', 0))} | {rep['data']['extra_scenes'].get(g, 0)} | "
                      f"{int(y.get('candidates', 0))} | {int(y.get('impulse_stable', 0))} | "
                      f"{int(y.get('collision_free', 0))} | {int(y.get('held', 0))} |")
-    lines += ["", f"Time: data {t['data_s']:.0f} s, training {t['train_s']:.0f} s, sampling {t['sample_s']:.0f} s, "
+    lines += ["", f"Time: installed models on fresh scenes {t['shipped_s']:.0f} s, data {t['data_s']:.0f} s, "
+              f"training {t['train_s']:.0f} s, sampling {t['sample_s']:.0f} s, "
               f"evaluation {t['eval_s']:.0f} s, report {t['report_s']:.0f} s; total {t['total_s'] / 60:.1f} min.", ""]
     img = rep["images"]
+    if img.get("shipped"):
+        lines += ["## Grasps of the installed models on fresh scenes", "",
+                  "Up to four held and four failed grasps, with the lift test's verdict:", ""]
+        lines += [f"![{Path(p).stem}]({p})" for p in img["shipped"]] + [""]
     lines += ["## Scenes", "", "The held-out scene, then training scenes (geometry left, point cloud right):", ""]
     lines += [f"![{Path(p).stem}]({p})" for p in img["scenes"]]
     lines += ["", "## Training", ""] + [f"![{Path(p).stem}]({p})" for p in img["training"]]

@@ -55,14 +55,16 @@ def _sample_scene(net, tcfg, gripper: str, scene, cloud, *, target: int, batch: 
 def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, grippers: list[str] | None = None,
                   split: str = "test", scenes: int | None = None, target: int = 100, batch: int = 100,
                   max_rounds: int = 5, seed: int = 0, quick: bool = False, backend: str = "cpu",
-                  progress=None, all_scenes: bool = False) -> dict:
+                  progress=None, all_scenes: bool = False, grasps_dir: str | Path | None = None) -> dict:
     """Evaluate ``checkpoint`` on the ``split`` scenes of dataset ``data``; writes
     ``benchmark.json`` and ``benchmark.md`` into ``out`` and returns the JSON's content.
 
     As the paper's test set holds only objects with stable grasps, a scene whose dataset unit for a
     gripper holds no grasp (the generator found none: an object too wide for a jaw) is left out for
     that gripper and counted as ``ungraspable``; ``all_scenes`` keeps it. Scenes without grasp data
-    for the gripper (a scenes-only folder) are all evaluated."""
+    for the gripper (a scenes-only folder) are all evaluated. With ``grasps_dir``, the lift-tested
+    grasps of every scene are saved there (``{gripper}-{scene}.npz``, labels = held, the lift
+    test's outcome in ``extra``)."""
     from kinflow.core import Dataset, Layout, registry
     from kinflow.core.train import load_model
     from kinflow.eval import EvalConfig, lift_test, njd_of, success_rate
@@ -98,8 +100,13 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
             gs, ok, pick = _sample_scene(net, tcfg, g, scene, cloud, target=target, batch=batch, max_rounds=max_rounds,
                                          seed=seed + k, ecfg=ecfg, backend=backend, base_dir=base_dir)
             sub = gs.subset(pick)
-            held = lift_test(scene, g, sub, ecfg, backend=backend, base_dir=base_dir).success if len(sub) else \
-                np.zeros(0, bool)
+            lift = lift_test(scene, g, sub, ecfg, backend=backend, base_dir=base_dir) if len(sub) else None
+            held = lift.success if lift is not None else np.zeros(0, bool)
+            if grasps_dir is not None and lift is not None:
+                Path(grasps_dir).mkdir(parents=True, exist_ok=True)
+                GraspSet(g, sub.poses, sub.dofs, sub.object_ids, held.astype(np.int8), gripper_version=sub.gripper_version,
+                         scene_id=sid, extra={"outcome_lift": lift.codes, "reason_lift": np.asarray(lift.reasons)}
+                         ).save(Path(grasps_dir) / f"{g}-{sid}.npz")
             sampled += len(gs)
             collided += int((~ok).sum())
             tested += len(sub)

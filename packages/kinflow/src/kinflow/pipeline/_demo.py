@@ -1,6 +1,7 @@
-"""``kinflow demo``: the whole pipeline, small, from nothing to a report folder.
+"""``kinflow demo``: the shipped model on fresh scenes, then the whole pipeline, small, into a report folder.
 
-procedural objects → cluttered scenes → validated grasp data (kinflow-eval), topped up until every
+The installed models (kinflow-models) on fresh procedural scenes, judged with the paper's protocol
+beside its Table I → procedural objects → cluttered scenes → validated grasp data (kinflow-eval), topped up until every
 gripper has enough → a short training run → grasps sampled on a held-out scene, with and without
 collision-aware guidance → kinflow-eval (collision check, lift test) → report (Markdown, JSON, PNG,
 the grasp files with their verdicts and flow paths, this run's MCAP logs).
@@ -21,7 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from kinflow.core import GraspSet, atomic_write_bytes
 
-from ._errors import DatagenError
+from kinflow.datagen import DatagenError
 
 SAMPLE_STEPS = 20  # Euler steps of the flow, the reference's
 MODES = ("plain", "guided")  # without / with collision-aware guidance
@@ -30,9 +31,9 @@ MODES = ("plain", "guided")  # without / with collision-aware guidance
 # (the datagen and TrainConfig defaults, the reference network, the GPU judge (MuJoCo Warp, else MJX) with the reference protocol).
 DEVICE_DEFAULTS = {
     "cpu": dict(scenes=4, candidates=48, points=2048, resolution=160, grasps_per_scene=32, samples=32,
-                max_steps=2000, model="tiny", quick_eval=True, min_held=12),
+                max_steps=2000, model="small", quick_eval=True, min_held=12, fresh_scenes=3, fresh_target=25),
     "gpu": dict(scenes=16, candidates=512, points=8192, resolution=320, grasps_per_scene=128, samples=256,
-                max_steps=10_000, model="reference", quick_eval=False, min_held=64),
+                max_steps=10_000, model="reference", quick_eval=False, min_held=64, fresh_scenes=10, fresh_target=100),
 }
 
 
@@ -52,12 +53,15 @@ class DemoConfig(BaseModel):
     grasps_per_scene: int = Field(32, ge=1, description="grasps per (scene, gripper) unit of a training batch")
     samples: int = Field(32, ge=1, description="grasps sampled per gripper on the held-out scene")
     max_steps: int = Field(2000, ge=1, description="training steps at most (the time budget usually ends it first)")
-    model: Literal["tiny", "reference"] = Field("tiny", description="FlowNetConfig.tiny() or the reference sizes")
+    model: Literal["tiny", "small", "reference"] = Field("small", description="FlowNetConfig.tiny(), .small() or the "
+                                                        "reference sizes")
     quick_eval: bool = Field(True, description="EvalConfig.quick() (short simulations) instead of the reference protocol")
     min_held: int = Field(12, ge=1, description="held grasps every gripper needs before training")
     max_extra_scenes: int = Field(64, ge=0, description="extra scenes a gripper short of min_held may get")
     topup_batch: int = Field(4, ge=1, description="extra scenes made at a time")
     topup_objects: tuple[int, int] = Field((1, 3), description="objects per extra scene (low, high)")
+    fresh_scenes: int = Field(3, ge=0, description="fresh scenes the installed models are judged on first (0: skip)")
+    fresh_target: int = Field(25, ge=1, description="collision-free grasps lift-tested per fresh scene (paper: 100)")
 
     @classmethod
     def for_device(cls, device: str = "cpu", **given) -> DemoConfig:
@@ -88,6 +92,12 @@ class DemoConfig(BaseModel):
 
         if self.model == "tiny":
             return FlowNetConfig.tiny(n_points=self.points)
+        if self.model == "small":
+            try:
+                return FlowNetConfig.small(n_points=self.points)
+            except ValueError as exc:
+                raise ValueError(f"DemoConfig: points={self.points} is too few for the small network "
+                                 f"(its first stage keeps {FlowNetConfig.small().stage_points[0]} points)") from exc
         try:
             return FlowNetConfig(n_points=self.points)
         except ValueError as exc:
@@ -139,11 +149,8 @@ def _bar(console, what: str):
 
 def _held_out(out: Path, cfg: DemoConfig):
     """The held-out scene (objects and seed unlike any training scene) and its point cloud."""
-    from ._capture import CloudConfig, scene_point_cloud
-    from ._export import bundle_objects
-    from ._objects import load_objects
-    from ._pointcloud import PointCloud
-    from ._scenes import generate_scene
+    from kinflow.datagen import (CloudConfig, PointCloud, bundle_objects, generate_scene, load_objects,
+                                 scene_point_cloud)
 
     d = out / "heldout"
     scene_path, cloud_path = d / "heldout.json", d / "heldout.cloud.npz"
@@ -279,7 +286,8 @@ def run_demo(out: Path, cfg: DemoConfig, console) -> dict:
     from kinflow.core.cli import run_log
 
     from ._demo_data import build_data
-    from ._demo_report import markdown, render_report
+    from ._demo_report import markdown, render_report, render_shipped
+    from ._shipped import shipped_rows
 
     t_all = time.perf_counter()
     out = Path(out)
@@ -290,18 +298,29 @@ def run_demo(out: Path, cfg: DemoConfig, console) -> dict:
     (work / "logs").mkdir(parents=True)
     timings = {}
     with run_log("demo", {**cfg.model_dump(mode="json"), "out": str(out)}) as log:
-        with _stage("data", "demo 1/5: scenes and validated grasp data", log, timings, console):
+        with _stage("shipped", "demo 1/6: the installed models on fresh scenes (paper protocol)", log, timings, console):
+            with _bar(console, "scenes") as bar:
+                task = bar.add_task("sample until collision-free, lift test", total=None)
+
+                def advance(g, sid, row, total):
+                    bar.update(task, total=total, description=f"{g}: sample until collision-free, lift test")
+                    bar.advance(task)
+
+                shipped = shipped_rows(out, work, cfg, log, advance)
+            shipped_images = render_shipped(work, shipped)
+        with _stage("data", "demo 2/6: scenes and validated grasp data", log, timings, console):
             data = build_data(out / "data", cfg, log, console)
-        with _stage("train", "demo 2/5: training", log, timings, console):
+        with _stage("train", "demo 3/6: training", log, timings, console):
             result, train_log = _train(out, cfg, list(cfg.grippers), console)
-        with _stage("sample", "demo 3/5: sampling on a held-out scene", log, timings, console):
+        with _stage("sample", "demo 4/6: sampling on a held-out scene", log, timings, console):
             scene, cloud, held_dir = _held_out(out, cfg)
             log.point_cloud("/heldout/cloud", cloud.points)
             sampled = _sample(result, scene, cloud, cfg, log, console)
-        with _stage("eval", "demo 4/5: evaluation (kinflow-eval)", log, timings, console):
+        with _stage("eval", "demo 5/6: evaluation (kinflow-eval)", log, timings, console):
             rows, results, files = _evaluate(sampled, scene, held_dir, work, cfg, log, console)
-        with _stage("report", "demo 5/5: report", log, timings, console):
-            images = render_report(work, out, cfg, data, train_log, scene, cloud, held_dir, results)
+        with _stage("report", "demo 6/6: report", log, timings, console):
+            images = {"shipped": shipped_images, **render_report(work, out, cfg, data, train_log, scene, cloud, held_dir,
+                                                                  results)}
         timings["total_s"] = time.perf_counter() - t_all
         ds = Dataset(out / "data")
         loss = result["metrics"].get("loss")
@@ -315,14 +334,14 @@ def run_demo(out: Path, cfg: DemoConfig, console) -> dict:
                             "model": cfg.model, "first_step_s": first_step_s},
                "heldout": {"scene": "../heldout/heldout.json", "cloud": "../heldout/heldout.cloud.npz",
                            "objects": [p.object.id for p in scene.objects]},
-               "results": rows, "grasp_files": files, "timings": timings, "images": images,
+               "shipped": shipped, "results": rows, "grasp_files": files, "timings": timings, "images": images,
                "logs": [f"logs/{Path(log.path).name}", f"logs/{Path(train_log).name}"]}
         rep = to_jsonable(rep)  # NaN → null
         body = json.dumps(rep, indent=1, allow_nan=False).encode()
         atomic_write_bytes(work / "report.json", body)
         atomic_write_bytes(work / "README.md", markdown(rep).encode())
         log.event("results", "per gripper and guidance: success, collision, NJD", results=rows, timings=timings,
-                  report=str(out / "report"))
+                  shipped=shipped["rows"], report=str(out / "report"))
     for p in (log.path, train_log):
         shutil.copy2(p, work / "logs" / Path(p).name)
         read_run(work / "logs" / Path(p).name)  # a copy that reads back, or a clear error now

@@ -18,13 +18,12 @@ from pathlib import Path
 from kinflow.core import SceneSpec, registry, write_manifest
 from kinflow.core._dataset import Layout
 
-from ._errors import DatagenError, DatagenWarning
+from kinflow.datagen import DatagenError, DatagenWarning
 
 
 def _scene(lay: Layout, sid: str, seed: int, library, scene_cfg, cloud_cfg, log) -> SceneSpec:
     """Make (or reload) one scene and its point cloud."""
-    from ._capture import scene_point_cloud
-    from ._scenes import generate_scene
+    from kinflow.datagen import generate_scene, scene_point_cloud
 
     path, cloud = lay.scene(sid), lay.cloud(sid)
     if path.is_file():
@@ -69,12 +68,8 @@ def build_data(root: Path, cfg, log, console) -> dict:
     """
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from ._capture import CloudConfig
-    from ._commands import scene_seed
-    from ._export import bundle_objects
-    from ._grasp_data import GraspDataConfig, default_object_batch, run_units, unit_seed
-    from ._objects import load_objects
-    from ._scenes import SceneConfig
+    from kinflow.datagen import (CloudConfig, GraspDataConfig, SceneConfig, bundle_objects, default_object_batch,
+                                 load_objects, run_units, scene_seed, unit_seed)
 
     lay = Layout(root)
     lay.scenes_dir.mkdir(parents=True, exist_ok=True)

@@ -11,10 +11,10 @@ from kinflow.core import GraspSet, registry
 from kinflow.core._dataset import Layout
 from rich.console import Console
 
-import kinflow.datagen._grasp_data as grasp_data
+import kinflow.datagen
 from kinflow.datagen import DatagenError
-from kinflow.datagen._demo import DemoConfig, _njd
-from kinflow.datagen._demo_data import build_data
+from kinflow.pipeline._demo import DemoConfig, _njd
+from kinflow.pipeline._demo_data import build_data
 
 
 class NullLog:
@@ -51,13 +51,13 @@ def fake_units(monkeypatch):
                 lay.yields(s.id, g).write_text(json.dumps({"held": HELD[g]}))
                 GraspSet(g, np.zeros((0, 4, 4)), np.zeros((0, spec.n_dofs)), scene_id=s.id).save(lay.grasps(s.id, g))
 
-    monkeypatch.setattr(grasp_data, "run_units", run_units)
+    monkeypatch.setattr(kinflow.datagen, "run_units", run_units)
     return calls
 
 
 HELD = {"franka": 2, "dexee": 0}
 STABLE: set[str] = set()
-SMALL = dict(scenes=1, points=256, resolution=96, min_held=3, max_extra_scenes=4, topup_batch=2)
+SMALL = dict(scenes=1, points=256, resolution=96, min_held=3, max_extra_scenes=4, topup_batch=2, model="tiny")
 
 
 def test_a_short_gripper_gets_extra_scenes_then_a_clear_error(tmp_path, fake_units):
