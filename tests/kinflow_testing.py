@@ -95,3 +95,15 @@ def toy_dataset(root: Path, *, n_grasps: int = 64, n_points: int = 1024, seed: i
         gs.save(lay.grasps(sid, "franka"))
     write_manifest(root, config={"toy": True}, grippers={"franka": "1.0.0"}, test_fraction=0.0)
     return root
+
+
+@pytest.fixture(scope="session")
+def private_cache(tmp_path_factory):
+    """Hulls, procedural meshes and run logs under a temporary folder for the whole session (a
+    package's conftest re-exports it as an autouse fixture)."""
+    mp = pytest.MonkeyPatch()
+    root = tmp_path_factory.mktemp("kinflow-cache")
+    mp.setenv("KINFLOW_CACHE", str(root))
+    mp.setenv("KINFLOW_RUNS", str(root / "runs"))
+    yield root
+    mp.undo()

@@ -3,17 +3,13 @@
 from __future__ import annotations
 
 import pytest
+from kinflow_testing import private_cache  # noqa: F401
 
 
 @pytest.fixture(scope="session", autouse=True)
-def kinflow_cache(tmp_path_factory):
+def kinflow_cache(private_cache):  # noqa: F811
     """Every test writes hulls, procedural meshes and run logs under a temporary folder."""
-    mp = pytest.MonkeyPatch()
-    root = tmp_path_factory.mktemp("kinflow-cache")
-    mp.setenv("KINFLOW_CACHE", str(root))
-    mp.setenv("KINFLOW_RUNS", str(root / "runs"))
-    yield root
-    mp.undo()
+    return private_cache
 
 
 @pytest.fixture(scope="session")

@@ -3,13 +3,9 @@
 from __future__ import annotations
 
 import pytest
+from kinflow_testing import private_cache  # noqa: F401
 
 
 @pytest.fixture(scope="session", autouse=True)
-def kinflow_cache(tmp_path_factory):
-    mp = pytest.MonkeyPatch()
-    root = tmp_path_factory.mktemp("kinflow-cache")
-    mp.setenv("KINFLOW_CACHE", str(root))
-    mp.setenv("KINFLOW_RUNS", str(root / "runs"))
-    yield root
-    mp.undo()
+def kinflow_cache(private_cache):  # noqa: F811
+    return private_cache
