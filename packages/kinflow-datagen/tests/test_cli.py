@@ -67,6 +67,22 @@ def test_generate_refuses_other_settings(cli, tmp_path):
         cli("scenes", "generate", "--n", "1", "--seed", "2", "-o", str(out), *ARGS)
 
 
+def test_datagen_refuses_a_folder_of_other_settings_naming_the_field(cli, tmp_path):
+    """A dataset made elsewhere (another machine's defaults, another recipe) is not resumed: the
+    error names each differing setting, nested config fields by their dotted path."""
+    from kinflow.core import KinflowError
+
+    out, none = tmp_path / "ds", tmp_path / "no-objects"
+    none.mkdir()
+    args = ["datagen", "--gripper", "franka", "--scenes", "1", "--objects", str(none), "-o", str(out)]
+    with pytest.raises(KinflowError):  # no objects: it stops in stage 1, after recording its settings
+        cli(*args, "--candidates", "8")
+    assert json.loads((out / "datagen.json").read_text())["config"]["candidates_per_object"] == 8
+    with pytest.raises(KinflowError, match=r"datagen.json: this folder was generated with other settings "
+                                           r"\(config.candidates_per_object 8 -> 9, config.object_batch 1 -> 4\)"):
+        cli(*args, "--candidates", "9", "--object-batch", "4")
+
+
 def _picture(path) -> np.ndarray:
     data = path.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
