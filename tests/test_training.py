@@ -74,6 +74,33 @@ def test_init_starts_from_given_weights_and_exports_weights_only(toy, tmp_path):
         train(config(toy, tmp_path / "c", steps=1, model=FlowNetConfig.tiny(n_points=256)), init=first["checkpoint"])
 
 
+def _by_path(checkpoint):
+    import equinox as eqx
+
+    from kinflow.core.train import load_model
+
+    net, _, _ = load_model(checkpoint)
+    params, _ = eqx.partition(net, eqx.is_inexact_array)
+    return net, {jax.tree_util.keystr(k): np.asarray(v) for k, v in jax.tree_util.tree_flatten_with_path(params)[0]}
+
+
+def test_init_with_a_new_gripper_keeps_the_shared_network_and_starts_its_embeddings_fresh(toy, tmp_path):
+    """Fine-tuning for a new gripper: a Franka model's weights start a Franka + ViperX run; only the
+    ViperX embeddings are new, and one step keeps everything else next to the given weights."""
+    first = train(config(toy, tmp_path / "a", steps=2))
+    tuned = train(config(toy, tmp_path / "b", steps=1, seed=2, grippers=["franka", "viperx"]), init=first["checkpoint"])
+    scratch = train(config(toy, tmp_path / "s", steps=1, seed=2, grippers=["franka", "viperx"]))
+    (net0, a), (net1, b), (_, c) = _by_path(first["checkpoint"]), _by_path(tuned["checkpoint"]), _by_path(scratch["checkpoint"])
+    assert "viperx" not in net0.grippers and "viperx" in net1.grippers
+    new = sorted(set(b) - set(a))
+    assert new and all("['viperx']" in k for k in new), new  # its embeddings, nothing else
+    shared = [k for k in a if a[k].size]
+    d_init = max(float(np.abs(b[k] - a[k]).max()) for k in shared)
+    d_scratch = max(float(np.abs(c[k] - a[k]).max()) for k in shared)
+    assert d_init < 0.1 * d_scratch, (d_init, d_scratch)
+    assert all(np.isfinite(b[k]).all() for k in new)
+
+
 def test_models_export_cli_writes_a_weights_only_file(toy, tmp_path):
     import json
 

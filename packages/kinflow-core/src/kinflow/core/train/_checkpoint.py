@@ -89,6 +89,28 @@ def load_checkpoint(path: str | Path, params_like, opt_state_like=None):
     return params, opt, meta
 
 
+def transfer_weights(src, dst):
+    """``dst`` (a parameter pytree) with every array that ``src`` holds at the same path and shape.
+
+    For networks of one config and different gripper lists: everything but the per-gripper
+    embeddings is shared, so a new gripper's embeddings are the only arrays left as ``dst`` has
+    them. Returns (the tree, the paths of the arrays not taken from ``src``)."""
+    import jax
+
+    have = {jax.tree_util.keystr(k): v for k, v in jax.tree_util.tree_flatten_with_path(src)[0]}
+    flat, tree = jax.tree_util.tree_flatten_with_path(dst)
+    out, fresh = [], []
+    for k, v in flat:
+        name = jax.tree_util.keystr(k)
+        a = have.get(name)
+        if a is not None and np.shape(a) == np.shape(v):
+            out.append(a)
+        else:
+            out.append(v)
+            fresh.append(name)
+    return jax.tree_util.tree_unflatten(tree, out), fresh
+
+
 def trainable(model):
     """(arrays, static) split of an equinox model."""
     return eqx.partition(model, eqx.is_inexact_array)

@@ -18,7 +18,7 @@ from .._errors import KinflowError
 from .._registry import registry
 from ..model import FlowNet
 from ._batch import prepare
-from ._checkpoint import load_checkpoint, read_meta, save_checkpoint
+from ._checkpoint import load_checkpoint, read_meta, save_checkpoint, transfer_weights
 from ._config import TrainConfig
 from ._loss import batch_loss
 
@@ -111,8 +111,10 @@ def train(cfg: TrainConfig, *, resume: bool = False, log=None, progress: Callabl
 
     ``stop_at`` ends the run early at that step, ``max_seconds`` once that much time has passed
     (a checkpoint is written either way), as an interruption would. ``init``: start from that
-    checkpoint's weights (fine-tuning: same network config and gripper list; a fresh optimiser
-    and schedule from step 0); ignored when ``resume`` finds a checkpoint of this run.
+    checkpoint's weights (fine-tuning: the same network config; a fresh optimiser and schedule from
+    step 0). A run whose gripper list differs from the checkpoint's (a new gripper) takes the
+    shared network and the embeddings of the grippers both know, and starts the others' fresh
+    (:func:`transfer_weights`). Ignored when ``resume`` finds a checkpoint of this run.
     """
     t_start = time.perf_counter()
     ds = Dataset(cfg.dataset)
@@ -136,12 +138,22 @@ def train(cfg: TrainConfig, *, resume: bool = False, log=None, progress: Callabl
         meta = read_meta(init)
         if meta.get("config", {}).get("model") != cfg.model.model_dump(mode="json"):
             raise KinflowError(f"{init}: field 'config.model' differs from the run's model config; cannot start from it")
-        if list(meta.get("grippers", [])) != list(names):
-            raise KinflowError(f"{init}: field 'grippers' is {meta.get('grippers')}, the run trains {names}; "
-                               "set the config's grippers to the checkpoint's")
-        params, _, _ = load_checkpoint(init, params)
+        src = list(meta.get("grippers", []))
+        if src == list(names):
+            params, _, _ = load_checkpoint(init, params)
+            fresh = []
+        else:  # another gripper list: the shared network and the grippers both know come from the file
+            unknown = [g for g in src if g not in registry.names()]
+            if unknown:
+                raise KinflowError(f"{init}: field 'grippers' names {unknown}, not installed here; install their "
+                                   "plugins to start from this checkpoint")
+            src_params, _ = eqx.partition(build_model(cfg, src), eqx.is_inexact_array)
+            src_params, _, _ = load_checkpoint(init, src_params)
+            params, fresh = transfer_weights(src_params, params)
         if log:
-            log.event("init", f"weights from {init}", path=str(init), step=int(meta.get("step", 0)))
+            new = sorted(set(names) - set(src))
+            log.event("init", f"weights from {init}" + (f"; new grippers {new} start fresh" if new else ""),
+                      path=str(init), step=int(meta.get("step", 0)), grippers=src, new_grippers=new, fresh=fresh)
     mesh = _mesh() if cfg.data_parallel == "auto" else None
     step_fn = make_step(cfg, tx, static)
     batches = ds.batches(units_per_gripper=cfg.units_per_gripper, grasps_per_scene=cfg.grasps_per_scene,

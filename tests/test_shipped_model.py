@@ -1,0 +1,53 @@
+"""The shipped model grasps: on a simple fixed scene it samples collision-free Franka grasps that
+hold in the reference lift test.
+
+The scene is one object alone on the table, seen by the datagen's four-camera ring at the
+resolution of the model's training data; grasps are sampled with collision-aware guidance until
+``COLLISION_FREE`` pass the collision check, and those are lift-tested with the reference protocol
+(``EvalConfig()``), as the paper's evaluation does.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from kinflow.core import ObjectSpec, PlacedObject, Pose, PrimitiveGeom, SceneSpec, TableSpec
+
+COLLISION_FREE = 20
+BOUND = 0.8
+SCENES = {  # (primitive, the object's centre height on the table)
+    "cylinder": (PrimitiveGeom(kind="cylinder", size=(0.03, 0.05)), 0.05),
+    "box": (PrimitiveGeom(kind="box", size=(0.025, 0.035, 0.04)), 0.04),
+}
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    pytest.importorskip("kinflow.models")
+    from kinflow.core.train import load_model
+    from kinflow.core.train._models import default_model
+
+    m = default_model("franka")
+    return m, *load_model(m.path)
+
+
+@pytest.mark.parametrize("shape", sorted(SCENES))
+def test_the_shipped_model_holds_on_a_simple_scene(shipped, shape):
+    from kinflow.datagen import CloudConfig, scene_point_cloud
+    from kinflow.eval import EvalConfig, lift_test
+    from kinflow.pipeline._benchmark import _sample_scene
+    from kinflow.pipeline._shipped import FRESH_RESOLUTION
+
+    model, net, tcfg, _ = shipped
+    prim, height = SCENES[shape]
+    obj = ObjectSpec(id=shape, source="test", primitives=[prim], mass=0.2)
+    scene = SceneSpec(id=shape, table=TableSpec(), objects=[PlacedObject(object=obj, pose=Pose(pos=(0.0, 0.0, height)))])
+    cloud = scene_point_cloud(scene, CloudConfig(width=FRESH_RESOLUTION, height=FRESH_RESOLUTION,
+                                                 n_points=tcfg.model.n_points))
+    ecfg = EvalConfig()
+    gs, ok, pick = _sample_scene(net, tcfg, "franka", scene, cloud, target=COLLISION_FREE, batch=64, max_rounds=4,
+                                 seed=0, ecfg=ecfg, backend="cpu", base_dir=None)
+    assert len(pick) == COLLISION_FREE, f"{model.name}: {len(pick)} of {len(gs)} samples collision-free"
+    res = lift_test(scene, "franka", gs.subset(pick), ecfg)
+    rate = float(res.success.mean())
+    assert rate >= BOUND, f"{model.name} on the {shape}: {int(res.success.sum())} of {COLLISION_FREE} held {res.counts()}"
