@@ -97,3 +97,7 @@ def test_scenes_without_a_grasp_in_the_data_are_left_out(trained, tmp_path):
     assert "| franka | 1 (+1 ungraspable) |" in (tmp_path / "b1" / "benchmark.md").read_text()
     rep = run_benchmark(ckpt, data, tmp_path / "b2", all_scenes=True, **kw)
     assert rep["grippers"]["franka"]["scenes"] == 2
+    # with `scenes`, an ungraspable scene passed over before the last evaluated one is counted
+    m["yields"]["scene_000001/franka"]["held"], m["yields"]["scene_000000/franka"]["held"] = 5, 0
+    (data / "manifest.json").write_text(json.dumps(m))
+    assert run_benchmark(ckpt, data, tmp_path / "b3", scenes=1, **kw)["grippers"]["franka"]["ungraspable_skipped"] == 1
