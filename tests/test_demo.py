@@ -65,6 +65,8 @@ def test_demo_writes_a_complete_report(demo_run):
         assert info["grippers"][g]["scenes"] == 3 + rep["data"]["extra_scenes"][g]
     assert rep["data"]["scenes"] == ["scene_000000", "scene_000001", "scene_000002"]
     assert rep["training"]["steps"] > 0 and np.isfinite(rep["training"]["final_loss"])
+    assert rep["training"]["init"] is None  # 768-point clouds: no installed model has this network
+    assert "from random weights" in (out / "report" / "README.md").read_text()
 
     # both grippers sampled and evaluated, plain and guided; the printed lines say the same
     printed = {(m[0], m[1]): m for m in LINE.findall(stdout)}

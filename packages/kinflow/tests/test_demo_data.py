@@ -113,3 +113,20 @@ def test_the_gpu_demo_judges_with_mujoco_warp_where_installed(monkeypatch):
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "warp" else real(name, *a))
     assert gpu.backend == "mjx"
+
+
+def test_the_short_training_fine_tunes_the_installed_model_of_the_same_network():
+    """The demo's network is the shipped model's (small, 2,048 points): training starts from it
+    (grippers it lacks start fresh); another size, or --from-scratch, starts from random weights."""
+    pytest.importorskip("kinflow.models")
+    from kinflow.core.train import load_model
+
+    from kinflow.pipeline._demo import starting_weights
+
+    m = starting_weights(DemoConfig.for_device("cpu"))
+    assert m is not None and m.name == "jaws-small" and "franka" in m.grippers
+    _, tcfg, _ = load_model(m.path)
+    assert tcfg.model == DemoConfig.for_device("cpu").flownet()
+    assert starting_weights(DemoConfig.for_device("cpu", points=768)) is None
+    assert starting_weights(DemoConfig.for_device("cpu", from_scratch=True)) is None
+    assert starting_weights(DemoConfig.for_device("cpu", model="tiny")) is None

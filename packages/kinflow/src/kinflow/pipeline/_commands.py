@@ -76,6 +76,8 @@ def demo(
                                                "installed models are judged on first (default 3; 10 with --device gpu; 0 skips)"),
     fresh_target: Optional[int] = typer.Option(None, "--fresh-target", min=1, help="collision-free grasps lift-tested "
                                                "per fresh scene (default 25; 100, the paper's, with --device gpu)"),
+    from_scratch: bool = typer.Option(False, "--from-scratch", help="train from random weights (default: fine-tune "
+                                      "the installed model of the same network when there is one)"),
 ) -> None:
     """The installed models on fresh scenes (paper protocol), then the whole pipeline, small: scenes →
     grasp data → training → sampling → evaluation → report."""
@@ -92,7 +94,7 @@ def demo(
     try:
         cfg = DemoConfig.for_device(device.value, scenes=scenes, grippers=names, minutes=minutes, seed=seed,
                                     candidates=candidates, points=points, samples=samples, min_held=min_held,
-                                    fresh_scenes=fresh_scenes, fresh_target=fresh_target)
+                                    fresh_scenes=fresh_scenes, fresh_target=fresh_target, from_scratch=from_scratch)
     except ValidationError as exc:
         e = exc.errors()[0]
         field = str(e["loc"][0]) if e["loc"] else "points"

@@ -62,6 +62,8 @@ class DemoConfig(BaseModel):
     topup_objects: tuple[int, int] = Field((1, 3), description="objects per extra scene (low, high)")
     fresh_scenes: int = Field(3, ge=0, description="fresh scenes the installed models are judged on first (0: skip)")
     fresh_target: int = Field(25, ge=1, description="collision-free grasps lift-tested per fresh scene (paper: 100)")
+    from_scratch: bool = Field(False, description="train from random weights, not from an installed model of the same "
+                                                  "network")
 
     @classmethod
     def for_device(cls, device: str = "cpu", **given) -> DemoConfig:
@@ -167,15 +169,33 @@ def _held_out(out: Path, cfg: DemoConfig):
     return scene, cloud, d
 
 
+def starting_weights(cfg: DemoConfig):
+    """The installed model whose network is the demo's (same config) and whose grippers are all
+    installed: the short training fine-tunes it (``train --init``; grippers it lacks start fresh).
+    None with ``cfg.from_scratch`` or when no installed model fits."""
+    from kinflow.core import registry
+    from kinflow.core.train._models import installed_models
+
+    if cfg.from_scratch:
+        return None
+    want = cfg.flownet().model_dump(mode="json")
+    for m in installed_models():
+        if m.meta.get("config", {}).get("model") == want and all(g in registry.names() for g in m.grippers):
+            return m
+    return None
+
+
 def _train(out: Path, cfg: DemoConfig, grippers: list[str], console):
     from kinflow.core.cli import run_log
     from kinflow.core.train import TrainConfig, train
 
     shutil.rmtree(out / "train", ignore_errors=True)  # a fresh run: no checkpoint of an earlier one is picked up
+    start = starting_weights(cfg)
+    peak = 2e-3 if start is None else 3e-4  # fine-tuning: a gentler schedule keeps what the model knows
     tcfg = TrainConfig(dataset=str(out / "data"), out=str(out / "train"), grippers=grippers, model=cfg.flownet(),
                        grasps_per_scene=cfg.grasps_per_scene, steps=cfg.max_steps, seed=cfg.seed, checkpoint_every=250,
-                       log_every=5, optim={"init_lr": 1e-4, "peak_lr": 2e-3, "warmup_steps": 20,
-                                           "decay_steps": cfg.max_steps, "end_lr": 2e-4})
+                       log_every=5, optim={"init_lr": 1e-4, "peak_lr": peak, "warmup_steps": 20,
+                                           "decay_steps": cfg.max_steps, "end_lr": peak / 10})
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     budget, t0 = cfg.minutes * 60, time.perf_counter()
@@ -183,9 +203,11 @@ def _train(out: Path, cfg: DemoConfig, grippers: list[str], console):
             TextColumn("{task.description}"), BarColumn(), TextColumn("step {task.fields[step]} loss {task.fields[loss]}"),
             TimeElapsedColumn(), console=console) as bar:
         task = bar.add_task(f"training ({cfg.minutes:g} min budget)", total=budget, loss="-", step=0)
-        result = train(tcfg, log=tlog, max_seconds=budget,
+        result = train(tcfg, log=tlog, max_seconds=budget, init=None if start is None else start.path,
                        progress=lambda s, m: bar.update(task, completed=min(time.perf_counter() - t0, budget),
                                                         loss=f"{m['loss']:.3g}", step=s))
+    result["init"] = None if start is None else {"model": start.name, "version": start.version,
+                                                  "distribution": start.distribution, "grippers": list(start.grippers)}
     return result, tlog.path
 
 
@@ -331,6 +353,7 @@ def run_demo(out: Path, cfg: DemoConfig, console) -> dict:
                          "config": cfg.eval_config().model_dump(mode="json")},
                "dataset": ds.info(), "data": data, "trained_on": list(cfg.grippers),
                "training": {"steps": result["step"], "final_loss": loss, "checkpoint": str(result["checkpoint"]),
+                            "init": result["init"],
                             "model": cfg.model, "first_step_s": first_step_s},
                "heldout": {"scene": "../heldout/heldout.json", "cloud": "../heldout/heldout.cloud.npz",
                            "objects": [p.object.id for p in scene.objects]},

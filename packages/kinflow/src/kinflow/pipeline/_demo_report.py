@@ -140,8 +140,9 @@ def _shipped_lines(rep: dict) -> list[str]:
              f"{sh['object_seed']}), judged with the reference protocol (`EvalConfig()`, "
              f"{rep['judge']['backend']} judge): grasps sampled with collision-aware guidance in rounds of 100 until "
              f"{target} per scene are collision-free (the paper: 100), those lift-tested. The interval is a "
-             "scene-level bootstrap. Objects a gripper cannot hold are not left out (these scenes have no grasp "
-             "data to tell), so the rates are a lower bound of the paper's kind of number.", "",
+             "scene-level bootstrap. As the paper's test set holds objects with stable grasps, an object is "
+             f"placed only when some judged gripper holds at least {sh.get('graspable_min', 2)} of "
+             f"{sh.get('graspable_candidates', 32)} sampled grasps of it in the impulse test.", "",
              "| gripper | model | success % [95 % CI] | NJD | raw % | collisions before filtering % | held / lift-tested "
              "| paper ME success % / NJD | paper SE success % |",
              "|---|---|---|---:|---:|---:|---:|---:|---:|"]
@@ -167,7 +168,10 @@ def markdown(rep: dict) -> str:
     first = "" if tr.get("first_step_s") is None else f", of which the first step, compiling, took {tr['first_step_s']:.0f} s"
     lines = ["# kinflow demo report", ""] + _shipped_lines(rep) + [
              "## The short pipeline", "",
-             f"Trained the {tr['model']} flow network on {', '.join(rep['trained_on'])} for {tr['steps']} "
+             (f"Fine-tuned the installed model {tr['init']['model']} {tr['init']['version']} (trained for "
+              f"{', '.join(g for g in tr['init']['grippers'] if g != 'dummy')}; a gripper it lacks starts fresh) "
+              if tr.get("init") else f"Trained the {tr['model']} flow network from random weights ")
+             + f"on {', '.join(rep['trained_on'])} for {tr['steps']} "
              f"step{'' if tr['steps'] == 1 else 's'} ({cfg['minutes']:g} min budget{first}; final loss {loss}); "
              f"sampled {cfg['samples']} grasps per gripper on a "
              f"held-out scene ({', '.join(rep['heldout']['objects'])}), without and with collision-aware guidance "

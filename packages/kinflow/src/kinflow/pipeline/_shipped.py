@@ -122,7 +122,8 @@ def shipped_rows(out: Path, report_dir: Path, cfg, log, bar=None) -> dict:
         if m is not None:
             chosen.setdefault(m.name, []).append(g)
     rows = {g: {"model": None, "paper": PAPER_TABLE_I.get(g)} for g in grippers}
-    info = {"scenes": [], "object_seed": FRESH_OBJECT_SEED + cfg.seed, "models": {}, "rows": rows}
+    info = {"scenes": [], "object_seed": FRESH_OBJECT_SEED + cfg.seed, "graspable_min": GRASPABLE_MIN,
+            "graspable_candidates": GRASPABLE_CANDIDATES, "models": {}, "rows": rows}
     if not chosen or not cfg.fresh_scenes:
         return info
     points = {load_model(by_name[name].path)[1].model.n_points for name in chosen}
