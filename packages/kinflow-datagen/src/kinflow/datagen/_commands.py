@@ -8,7 +8,6 @@ import warnings
 from pathlib import Path
 from typing import Annotated, Optional
 
-import numpy as np
 import typer
 from kinflow.core import KinflowError, SceneSpec, atomic_write_bytes, hookimpl
 from kinflow.core._scene import folder_root
@@ -56,19 +55,25 @@ def _flat(d, prefix: str = "") -> dict:
 _RESUMABLE = ("n", "start", "cloud.pad")
 
 
-def _check_manifest(out: Path, settings: dict) -> None:
-    """Refuse to resume into a folder made with other settings; record the settings."""
+def settings_differ(path: Path, old: dict, new: dict, *, may_change=()) -> None:
+    """Raise naming every setting (dotted path, old -> new) where ``new`` differs from the ``old``
+    recorded in ``path``, but those in ``may_change``."""
     from ._errors import DatagenError
 
+    was, now = _flat(old), _flat(new)
+    diff = [k for k in sorted(set(was) | set(now)) if k not in may_change and was.get(k) != now.get(k)]
+    if diff:
+        shown = ", ".join(f"{k} {was.get(k)!r} -> {now.get(k)!r}" for k in diff[:4])
+        more = f" (+{len(diff) - 4} more)" if len(diff) > 4 else ""
+        raise DatagenError(f"{path}: this folder was generated with other settings ({shown}{more}); "
+                           "use another folder, or give the options it was made with")
+
+
+def _check_manifest(out: Path, settings: dict) -> None:
+    """Refuse to resume into a folder made with other settings; record the settings."""
     path = out / "generate.json"
     if path.is_file():
-        old, new = _flat(json.loads(path.read_text())), _flat(settings)
-        diff = [k for k in sorted(set(old) | set(new)) if k not in _RESUMABLE and old.get(k) != new.get(k)]
-        if diff:
-            shown = ", ".join(f"{k} {old.get(k)!r} -> {new.get(k)!r}" for k in diff[:4])
-            more = f" (+{len(diff) - 4} more)" if len(diff) > 4 else ""
-            raise DatagenError(f"{path}: this folder was generated with other settings ({shown}{more}); "
-                               "use another folder")
+        settings_differ(path, json.loads(path.read_text()), settings, may_change=_RESUMABLE)
     atomic_write_bytes(path, json.dumps(settings, indent=1).encode())
 
 

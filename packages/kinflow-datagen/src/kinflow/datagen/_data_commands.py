@@ -81,15 +81,9 @@ def datagen(
     path = lay.root / "datagen.json"
     if path.is_file():
         old = json.loads(path.read_text())
-        if {k: old.get(k) for k in settings} != settings:
-            from ._commands import _flat
+        from ._commands import settings_differ
 
-            was, now = _flat({k: old.get(k) for k in settings}), _flat(settings)
-            diff = [k for k in sorted(set(was) | set(now)) if was.get(k) != now.get(k)]
-            shown = ", ".join(f"{k} {was.get(k)!r} -> {now.get(k)!r}" for k in diff[:4])
-            more = f" (+{len(diff) - 4} more)" if len(diff) > 4 else ""
-            raise DatagenError(f"{path}: this folder was generated with other settings ({shown}{more}); "
-                               "use another folder, or give the options it was made with")
+        settings_differ(path, {k: old.get(k) for k in settings}, settings)
     lay.root.mkdir(parents=True, exist_ok=True)
     from kinflow.core._dataset import remove_temporaries
 

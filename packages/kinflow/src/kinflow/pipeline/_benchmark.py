@@ -91,7 +91,8 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
         graspable = [s for s in split_ids if s not in ungraspable]
         sids = graspable[: scenes or None]
         if sids and len(sids) < len(graspable):  # --scenes cut the split: count those passed over before the cut
-            ungraspable = [s for s in ungraspable if split_ids.index(s) < split_ids.index(sids[-1])]
+            passed = set(split_ids[: split_ids.index(sids[-1])])
+            ungraspable = [s for s in ungraspable if s in passed]
         if not sids:
             raise ValueError(f"{data}: no {split} scene has a grasp for {g} in its data ({len(ungraspable)} left out "
                              "as ungraspable; --all-scenes evaluates them anyway)")

@@ -108,7 +108,6 @@ def shipped_rows(out: Path, report_dir: Path, cfg, log, bar=None) -> dict:
     under ``report_dir / "shipped" / model``.
     """
     from kinflow.core import Dataset, registry
-    from kinflow.core.train import load_model
     from kinflow.core.train._models import installed_models
 
     from ._benchmark import run_benchmark
@@ -126,14 +125,13 @@ def shipped_rows(out: Path, report_dir: Path, cfg, log, bar=None) -> dict:
             "graspable_candidates": GRASPABLE_CANDIDATES, "models": {}, "rows": rows}
     if not chosen or not cfg.fresh_scenes:
         return info
-    points = {load_model(by_name[name].path)[1].model.n_points for name in chosen}
+    points = {name: int(by_name[name].meta["config"]["model"]["n_points"]) for name in chosen}  # the network's input
     judged = sorted(g for gs in chosen.values() for g in gs)
-    for n_points in sorted(points):
+    for n_points in sorted(set(points.values())):
         fresh_scenes(out / f"fresh-{n_points}", cfg.fresh_scenes, cfg.seed, n_points, judged, log, cfg.backend)
     for name, gs in chosen.items():
         m = by_name[name]
-        n_points = load_model(m.path)[1].model.n_points
-        data = out / f"fresh-{n_points}"
+        data = out / f"fresh-{points[name]}"
         info["scenes"] = Dataset(data).scene_ids()
         dest = report_dir / "shipped" / name
 

@@ -68,7 +68,7 @@ def train_cmd(
     dataset: Optional[str] = typer.Option(None, "--dataset", help="override the config's dataset folder"),
     out: Optional[str] = typer.Option(None, "--out", help="override the config's output folder"),
     init: Optional[Path] = typer.Option(None, "--init", help="start from this checkpoint's weights (fine-tuning; "
-                                        "same network and grippers, fresh optimiser)"),
+                                        "same network, fresh optimiser; a gripper it lacks starts fresh)"),
     max_minutes: Optional[float] = typer.Option(None, "--max-minutes", min=0.0, help="stop after this long, with a "
                                                 "checkpoint (continue with --resume)"),
 ) -> None:
