@@ -261,7 +261,7 @@ def test_scene_lift_tests_stop_once_enough_held():
     poses[:, :3, 3] = np.c_[np.zeros(n), rng.uniform(-0.02, 0.02, n), np.full(n, half[2] + 0.078)]  # object frame: pads at the box top
     per_object = {"box": GraspSet("franka", poses, np.full((n, 1), 0.032), ["box"] * n)}
     quick = {"close_steps": 300, "lift_steps": 300, "lift_height": 0.05, "lift_check_every": 100}
-    cfg = GraspDataConfig(keep_per_scene=5, eval=quick, workers=1)
+    cfg = GraspDataConfig(keep_per_scene=5, eval=quick, workers=1, placement_candidates=0)
     gs, y = scene_unit(registry.get("franka"), scene, per_object, cfg)
     assert y["collision_free"] == n and y["held"] >= 5
     assert y["lift_tested"] <= 16 + 16 and y["lift_tested"] < n  # one or two rounds of 16
@@ -272,3 +272,40 @@ def test_scene_lift_tests_stop_once_enough_held():
     np.testing.assert_array_equal(again.poses, gs.poses)  # seeded: the same grasps every time
     every = scene_unit(registry.get("franka"), scene, per_object, cfg.model_copy(update={"lift_until_kept": False}))[1]
     assert every["lift_tested"] == n
+
+
+def test_placement_candidates_clear_the_scene_where_shared_grasps_do_not():
+    """Grasps searched for where an object lies (its table, its neighbour) pass MuJoCo's collision
+    check in that scene far more often than the object's shared grasps; their yields account for
+    every sampled grasp; the search is seeded; the scene unit impulse-tests and places them."""
+    from kinflow.core import ObjectSpec, PlacedObject, Pose, PrimitiveGeom, SceneSpec, TableSpec, registry
+    from kinflow.datagen._grasp_data import GraspDataConfig, sample_candidates, scene_unit, to_scene
+    from kinflow.datagen._placement import placement_candidates
+    from kinflow.eval import EvalConfig, collision_check
+
+    spec = registry.get("franka")
+    box = ObjectSpec(id="box", source="test", primitives=[PrimitiveGeom(kind="box", size=(0.025, 0.05, 0.03))], mass=0.2)
+    can = ObjectSpec(id="can", source="test", primitives=[PrimitiveGeom(kind="cylinder", size=(0.035, 0.06))], mass=0.2)
+    scene = SceneSpec(id="s", table=TableSpec(), seed=0, objects=[
+        PlacedObject(object=box, pose=Pose(pos=(0.0, 0.0, 0.03))), PlacedObject(object=can, pose=Pose(pos=(0.075, 0.0, 0.06)))])
+    cfg = GraspDataConfig(placement_candidates=32, workers=1)
+
+    def free_fraction(T, q):
+        grasps = to_scene(scene, {"box": GraspSet("franka", T, q, ["box"] * len(T))})
+        return float(collision_check(scene, spec, grasps, EvalConfig(), workers=1).success.mean())
+
+    cand, y = placement_candidates(spec, scene, 0, cfg)
+    assert len(cand) == 32 and set(cand.object_ids) == {"box"}
+    r = y["reasons"]["placement"]
+    assert y["sampled"] - y["table_clear"] == r["pregrasp_in_table"] > 0 and r["pregrasp_near_other_object"] > 0
+    again, _ = placement_candidates(spec, scene, 0, cfg)
+    np.testing.assert_array_equal(again.poses, cand.poses)
+    T, q = sample_candidates(spec, box, cfg, seed=1)
+    shared, own = free_fraction(T[:64], q[:64]), free_fraction(cand.poses, cand.dofs)
+    assert own >= 0.8 and own >= shared + 0.25, (own, shared)
+
+    quick = EvalConfig.quick().model_dump(mode="json")
+    gs, y = scene_unit(spec, scene, {}, cfg.model_copy(update={"eval": quick, "keep_per_scene": 8}))
+    assert y["shared_transferred"] == 0 and y["placement_candidates"] > 32  # both objects searched
+    assert sum(y["reasons"]["placement_impulse"].values()) == y["placement_candidates"]
+    assert y["transferred"] == y["placement_impulse_stable"] > 0 and y["held"] > 0

@@ -59,11 +59,11 @@ def antipodal_pairs(mesh: trimesh.Trimesh, cfg: AntipodalConfig, rng: np.random.
     return p0, p1, np.linalg.norm(p1 - p0, axis=1)
 
 
-def _frame(x: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """Rotation with columns (x, z × x, z) after orthonormalising z against x."""
-    z = z - x * (z @ x)
-    z /= np.linalg.norm(z)
-    return np.stack([x, np.cross(z, x), z], axis=1)
+def _frames(x: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotations with columns (x, z × x, z) after orthonormalising z against x."""
+    z = z - x * np.sum(z * x, axis=-1, keepdims=True)
+    z = z / np.linalg.norm(z, axis=-1, keepdims=True)
+    return np.stack([x, np.cross(z, x), z], axis=-1)
 
 
 def sample_antipodal(spec: GripperSpec, mesh: trimesh.Trimesh, cfg: AntipodalConfig = AntipodalConfig(), *,
@@ -84,23 +84,19 @@ def sample_antipodal(spec: GripperSpec, mesh: trimesh.Trimesh, cfg: AntipodalCon
         return np.zeros((0, 4, 4)), np.zeros((0, 1))
     q = jaw.q_for_width(target)
     idx = np.clip(np.searchsorted(jaw.q, q), 0, len(jaw.q) - 1)
-    poses, dofs = [], []
-    for a, b, qi, k in zip(p0, p1, q, idx):
-        axis_w = (b - a) / np.linalg.norm(b - a)
-        centre_w = (a + b) / 2
-        helper = np.array([1.0, 0, 0]) if abs(axis_w[0]) < 0.9 else np.array([0, 1.0, 0])
-        e1 = np.cross(axis_w, helper)
-        e1 /= np.linalg.norm(e1)
-        e2 = np.cross(axis_w, e1)
-        # gripper frame: (closing axis, approach) in base coordinates at this q
-        G = _frame(jaw.axis[k], jaw.approach)
-        for th in rng.uniform(0, 2 * np.pi, cfg.rolls):
-            approach_w = np.cos(th) * e1 + np.sin(th) * e2
-            W = _frame(axis_w, approach_w)
-            R = W @ G.T
-            T = np.eye(4)
-            T[:3, :3] = R
-            T[:3, 3] = centre_w - R @ jaw.centre[k]
-            poses.append(T)
-            dofs.append([qi])
-    return np.asarray(poses), np.asarray(dofs)
+    axis_w = (p1 - p0) / np.linalg.norm(p1 - p0, axis=1, keepdims=True)
+    centre_w = (p0 + p1) / 2
+    helper = np.where(np.abs(axis_w[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    e1 = np.cross(axis_w, helper)
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    e2 = np.cross(axis_w, e1)
+    # gripper frame: (closing axis, approach) in base coordinates at each pair's q
+    G = _frames(jaw.axis[idx], np.broadcast_to(jaw.approach, jaw.axis[idx].shape))
+    th = rng.uniform(0, 2 * np.pi, (len(p0), cfg.rolls))  # the rolls of pair i are row i
+    approach_w = np.cos(th)[..., None] * e1[:, None] + np.sin(th)[..., None] * e2[:, None]  # (P, rolls, 3)
+    W = _frames(np.broadcast_to(axis_w[:, None], approach_w.shape), approach_w)
+    R = W @ np.swapaxes(G, -1, -2)[:, None]
+    T = np.broadcast_to(np.eye(4), (*R.shape[:2], 4, 4)).copy()
+    T[..., :3, :3] = R
+    T[..., :3, 3] = centre_w[:, None] - np.einsum("prij,pj->pri", R, jaw.centre[idx])
+    return T.reshape(-1, 4, 4), np.repeat(q, cfg.rolls)[:, None]

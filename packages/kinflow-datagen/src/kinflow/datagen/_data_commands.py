@@ -40,11 +40,16 @@ def datagen(
     seed: int = typer.Option(0, "--seed"),
     backend: str = typer.Option("cpu", "--backend", help="cpu (MuJoCo process pool), mjx (GPU) or warp (MuJoCo Warp, GPU)"),
     workers: Optional[int] = typer.Option(None, "--workers", min=1, help="simulation processes (default: all cores)"),
+    jobs: int = typer.Option(1, "--jobs", min=1, help="work units run at once, each in a process of its own; the "
+                             "--workers are split between them (the dataset is the same for any count)"),
     object_batch: Optional[int] = typer.Option(
         None, "--object-batch", min=1, help="objects whose contact matching runs in one batched call "
         "(default: 1 when JAX computes on the CPU, 16 on a GPU)"),
     out: Path = typer.Option(..., "-o", "--out", help="dataset folder"),
     candidates: int = typer.Option(512, min=1, help="sampled grasps per object and gripper"),
+    per_placement: int = typer.Option(64, "--per-placement", min=0, help="grasps sampled per object for where it "
+                                      "lies in each scene, clear of that table and its neighbours, impulse-tested "
+                                      "beside the object's shared grasps (0: the shared grasps only)"),
     keep: int = typer.Option(1500, min=1, help="held grasps kept per scene and gripper"),
     test_fraction: float = typer.Option(0.1, min=0.0, max=1.0, help="fraction of scenes held out for testing"),
     quick: bool = typer.Option(False, "--quick", help="short simulations (smoke runs; not the reference protocol)"),
@@ -61,10 +66,12 @@ def datagen(
     from ._commands import generate as generate_scenes
     from kinflow.core._dataset import Dataset, Layout, write_manifest
     from ._errors import DatagenError
-    from ._grasp_data import GraspDataConfig, default_object_batch, ray_map, run_units
+    from ._grasp_data import GraspDataConfig, default_object_batch, process_map, ray_map, run_units
 
     if backend not in ("cpu", "mjx", "warp"):
         raise DatagenError(f"--backend must be cpu, mjx or warp, not '{backend}'")
+    if ray and jobs > 1:
+        raise DatagenError("--jobs and --ray both say how units run: give one of them")
     names = _grippers(gripper)
     eval_overrides = {}
     if quick:
@@ -73,7 +80,12 @@ def datagen(
         eval_overrides = EvalConfig.quick().model_dump(mode="json")
     if object_batch is None:
         object_batch = default_object_batch()
-    cfg = GraspDataConfig(seed=seed, candidates_per_object=candidates, keep_per_scene=keep, backend=backend,
+    if jobs > 1:
+        from kinflow.eval._cpu import default_workers
+
+        workers = max(1, (workers or default_workers()) // jobs)
+    cfg = GraspDataConfig(seed=seed, candidates_per_object=candidates, placement_candidates=per_placement,
+                          keep_per_scene=keep, backend=backend,
                           workers=workers, object_batch=object_batch, eval=eval_overrides)
     lay = Layout(out)
     settings = {"grippers": {n: registry.get(n).version for n in names}, "objects": objects, "seed": seed,
@@ -97,8 +109,8 @@ def datagen(
     scene_list = [SceneSpec.load(p) for p in sorted(lay.scenes_dir.glob("scene_*.json"))][:scenes]
     n_objects = len({p.object.id for s in scene_list for p in s.objects})
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    mapper = ray_map(ray) if ray else None
-    with run_log("datagen", {**settings, "out": str(out), "scenes": scenes, "ray": ray}) as log, \
+    mapper = ray_map(ray) if ray else process_map(jobs) if jobs > 1 else None
+    with run_log("datagen", {**settings, "out": str(out), "scenes": scenes, "ray": ray, "jobs": jobs}) as log, \
             Progress(*columns, console=console) as bar:
         t_obj = bar.add_task("stage 2: object grasps (sample + impulse test)", total=n_objects * len(names))
         t_scene = bar.add_task("stage 3: scene grasps (collision + lift test)", total=len(scene_list) * len(names))
@@ -137,9 +149,11 @@ def _print_info(info: dict) -> None:
     from kinflow.core.cli import console
 
     t = Table(title=f"{info['scenes']} scenes ({', '.join(f'{k} {v}' for k, v in sorted(info['splits'].items()))})")
-    stages = ("candidates", "impulse_stable", "transferred", "collision_free", "lift_tested", "held")
+    stages = ("candidates", "impulse_stable", "placement_candidates", "placement_impulse_stable", "transferred",
+              "collision_free", "lift_tested", "held")
+    heads = {"placement_candidates": "placement cand.", "placement_impulse_stable": "placement stable"}
     for col in ("gripper", "scenes", *stages):
-        t.add_column(col)
+        t.add_column(heads.get(col, col))
     for g, y in info["grippers"].items():
         t.add_row(g, str(y.get("scenes", 0)), *(str(int(y.get(s, 0))) for s in stages))
     console.print(t)
@@ -148,6 +162,8 @@ def _print_info(info: dict) -> None:
 
 # the judge stage whose reasons explain each yield step, and the step's survivors
 _LOSS_STAGES = (("table", "table_clear", "pre-grasp clear of the table"), ("impulse", "impulse_stable", "impulse test"),
+                ("placement", "placement_candidates", "placement search (its table and neighbours)"),
+                ("placement_impulse", "placement_impulse_stable", "placement impulse test"),
                 ("collision", "collision_free", "collision check in clutter"), ("lift", "held", "lift test"))
 
 

@@ -28,6 +28,7 @@ from kinflow.core._dataset import Layout, merge_reasons
 from ._errors import DatagenWarning
 from ._geometry import collision_meshes, visual_mesh
 from ._gripper_frame import is_parallel_jaw
+from ._placement import placement_grasps
 
 
 class GraspDataConfig(BaseModel):
@@ -41,6 +42,13 @@ class GraspDataConfig(BaseModel):
         4, ge=1, description="sample this many times more candidates and impulse-test first those whose pre-grasp "
         "clears the table in at least one scene the object rests in (1: no table-aware selection); a parallel jaw "
         "searches all its antipodal grasps for ones clear of the table and of the object instead")
+    placement_candidates: int = Field(
+        64, ge=0, description="per object and scene: grasps sampled for the object as it lies there, kept if their "
+        "pre-grasp clears that table and the objects beside it (kinematic checks), impulse-tested and placed beside "
+        "the object's shared grasps (kinflow; 0: only the shared grasps, which each placement's table mostly blocks)")
+    neighbour_clearance: float = Field(
+        0.002, ge=0, description="m: a placement candidate's collision primitives stay this far off the other "
+        "objects' surface samples (the collision check's shifts are 2 mm)")
     max_lift_per_scene: int = Field(3000, gt=0, description="collision-free grasps lift-tested per scene at most")
     lift_until_kept: bool = Field(True, description="stop lift-testing a scene once keep_per_scene grasps held "
                                                     "(kinflow; False: test up to max_lift_per_scene)")
@@ -277,7 +285,13 @@ def scene_unit(spec: GripperSpec, scene: SceneSpec, per_object: dict[str, GraspS
     placed = to_scene(scene, per_object)
     if not placed.gripper:
         placed = GraspSet(spec.name, np.zeros((0, 4, 4)), np.zeros((0, spec.n_dofs)), scene_id=scene.id)
-    yields = {"transferred": len(placed), "reasons": {}}
+    own, yields = placement_grasps(spec, scene, cfg, base_dir=base_dir, progress=progress)
+    yields["shared_transferred"] = len(placed)
+    if len(own):
+        placed = GraspSet(spec.name, np.concatenate([placed.poses, own.poses]), np.concatenate([placed.dofs, own.dofs]),
+                          np.concatenate([placed.object_ids, own.object_ids]), gripper_version=spec.version,
+                          scene_id=scene.id)
+    yields["transferred"] = len(placed)
     if len(placed):
         col = collision_check(scene, spec, placed, ecfg, backend=cfg.backend, workers=cfg.workers, base_dir=base_dir)
         free = placed.subset(np.flatnonzero(col.success))
@@ -438,6 +452,28 @@ def run_units(root: str | Path, scenes: list[SceneSpec], grippers: list[str], cf
         gs.save(lay.grasps(scene.id, g))  # written last: its presence marks the unit done
         if on_unit:
             on_unit("scene", scene.id, g, y)
+
+
+def process_map(jobs: int):
+    """A ``map_fn`` that runs up to ``jobs`` units at once, each in a process of its own (spawned:
+    no JAX state is forked), yielding results in order; what is still queued is cancelled when the
+    caller stops early."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    def mapper(fn, work):
+        work = list(work)
+        if not work:
+            return
+        ex = ProcessPoolExecutor(max_workers=max(1, min(jobs, len(work))), mp_context=mp.get_context("spawn"))
+        try:
+            futures = [ex.submit(fn, *job) for job in work]
+            for f in futures:
+                yield f.result()
+        finally:
+            ex.shutdown(wait=True, cancel_futures=True)
+
+    return mapper
 
 
 def ray_map(address: str | None = None, *, num_cpus: int | None = None):

@@ -76,6 +76,7 @@ def build_data(root: Path, cfg, log, console) -> dict:
     grippers = list(cfg.grippers)
     library = bundle_objects(load_objects("procedural", seed=cfg.seed), lay.scenes_dir)
     gcfg = GraspDataConfig(seed=cfg.seed, candidates_per_object=cfg.candidates, backend=cfg.backend,
+                           placement_candidates=cfg.per_placement,
                            object_batch=default_object_batch(), eval=cfg.eval_config().model_dump(mode="json"))
     scene_cfg = SceneConfig(n_objects=(1, 7), min_objects=1)
     extra_cfg = SceneConfig(n_objects=tuple(cfg.topup_objects), min_objects=1)
