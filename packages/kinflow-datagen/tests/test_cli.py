@@ -81,6 +81,15 @@ def test_datagen_refuses_a_folder_of_other_settings_naming_the_field(cli, tmp_pa
     with pytest.raises(KinflowError, match=r"datagen.json: this folder was generated with other settings "
                                            r"\(config.candidates_per_object 8 -> 9, config.object_batch 1 -> 4\)"):
         cli(*args, "--candidates", "9", "--object-batch", "4")
+    # a folder made before placement grasps existed was made without them: it says so, and extends with --per-placement 0
+    made = json.loads((out / "datagen.json").read_text())
+    for field in ("placement_candidates", "neighbour_clearance"):
+        del made["config"][field]
+    (out / "datagen.json").write_text(json.dumps(made))
+    with pytest.raises(KinflowError, match=r"other settings \(config.placement_candidates 0 -> 64\)"):
+        cli(*args, "--candidates", "8")
+    with pytest.raises(KinflowError, match="no OBJ"):  # accepted: on to stage 1, which finds no objects again
+        cli(*args, "--candidates", "8", "--per-placement", "0")
 
 
 def _picture(path) -> np.ndarray:

@@ -125,7 +125,8 @@ def test_bad_options_are_refused_before_anything_is_written(tmp_path):
     load_command_plugins()
     root = tmp_path / "data"
     for args, option in ((["--points", "0"], "--points"), (["--resolution", "0"], "--resolution"),
-                         (["--scenes", "0"], "--scenes"), (["--gripper", "dummy"], "--gripper")):
+                         (["--scenes", "0"], "--scenes"), (["--gripper", "dummy"], "--gripper"),
+                         (["--jobs", "2", "--ray", "local"], "--jobs"), (["--per-placement", "-1"], "--per-placement")):
         res = CliRunner().invoke(app, ["datagen", *args, "-o", str(root)])
         assert res.exit_code == 2 and option in res.output, res.output
         assert not root.exists(), f"{args}: wrote {list(root.rglob('*'))}"
@@ -209,6 +210,13 @@ def test_object_units_in_groups_write_each_objects_own_file(reference_dataset, t
     assert sorted(u[1] for u in done if u[0] == "object") == sorted(f.parent.name for f in before)
     for f, (data, yields) in before.items():
         assert arrays(f) == data and f.with_suffix(".json").read_text() == yields
+
+
+def test_units_in_parallel_processes_give_the_same_dataset(reference_dataset, tmp_path):
+    """--jobs 2: two units at a time, each in a spawned process; every file equals the one-by-one run's."""
+    root = tmp_path / "data"
+    kinflow("datagen", *ARGS, "-o", str(root), "--jobs", "2")
+    assert content(root) == content(reference_dataset)
 
 
 @pytest.mark.slow

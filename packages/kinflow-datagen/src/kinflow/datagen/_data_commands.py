@@ -95,6 +95,8 @@ def datagen(
         old = json.loads(path.read_text())
         from ._commands import settings_differ
 
+        if isinstance(old.get("config"), dict):  # a folder made before a field existed was made as its value here
+            old["config"] = {**ADDED_FIELDS, **old["config"]}
         settings_differ(path, {k: old.get(k) for k in settings}, settings)
     lay.root.mkdir(parents=True, exist_ok=True)
     from kinflow.core._dataset import remove_temporaries
@@ -158,6 +160,11 @@ def _print_info(info: dict) -> None:
         t.add_row(g, str(y.get("scenes", 0)), *(str(int(y.get(s, 0))) for s in stages))
     console.print(t)
     print_losses(info)
+
+
+# GraspDataConfig fields added after datasets were made, with the value that reproduces those datasets
+# (a folder made before placement grasps extends with --per-placement 0)
+ADDED_FIELDS = {"placement_candidates": 0, "neighbour_clearance": 0.002}
 
 
 # the judge stage whose reasons explain each yield step, and the step's survivors
