@@ -73,7 +73,9 @@ def placement_candidates(spec: GripperSpec, scene: SceneSpec, index: int, cfg, *
     """Up to ``cfg.placement_candidates`` grasps (object frame) for object ``index`` as it lies in
     ``scene``: sampled as its shared grasps are (antipodal for a parallel jaw, contact matching
     otherwise), kept if the pre-grasp clears this scene's table and stays
-    ``cfg.neighbour_clearance`` off the other objects' surfaces (kinematic checks only).
+    ``cfg.neighbour_clearance`` off the other objects' surfaces (a parallel jaw: and off its own
+    object's), each with room for the collision check's ±``collision_shift`` shifts (kinematic
+    checks only).
 
     Returns:
         (candidates, yields) with ``sampled``, ``table_clear``, ``candidates`` and the reasons of
@@ -91,13 +93,22 @@ def placement_candidates(spec: GripperSpec, scene: SceneSpec, index: int, cfg, *
         T, q = sample_candidates_many(spec, [obj], cfg, seeds=[seed], base_dir=base_dir,
                                       n=n * cfg.table_oversample, pad_to=cfg.object_batch)[0]
     sampled = len(T)
-    tol = _eval_config(cfg).collision_tolerance + 1e-6
-    clear = table_clearance(spec, T, q, table_pose(scene, index), cfg) >= -tol if len(T) else np.zeros(0, bool)
+    ecfg = _eval_config(cfg)
+    tol, shift = ecfg.collision_tolerance + 1e-6, ecfg.collision_shift
+    if len(T):
+        # the collision check also shifts the gripper by ±shift along its base axes: the lowest point
+        # then drops by shift × the largest |z| component of those axes over the table
+        P = table_pose(scene, index)
+        drop = shift * np.abs(np.einsum("j,njk->nk", P[0, 2, :3], T[:, :3, :3])).max(axis=1)
+        clear = table_clearance(spec, T, q, P, cfg) - drop >= -tol
+    else:
+        clear = np.zeros(0, bool)
     T, q = T[clear], q[clear]
-    checks = [(neighbour_points(scene, index, cfg.contact.clearance_points, rng, base_dir), cfg.neighbour_clearance)]
-    if is_parallel_jaw(spec) and cfg.antipodal.clearance is not None:
+    checks = [(neighbour_points(scene, index, cfg.contact.clearance_points, rng, base_dir),
+               max(cfg.neighbour_clearance, shift))]
+    if is_parallel_jaw(spec) and cfg.antipodal.clearance is not None:  # a shift moves no primitive farther than shift
         own, _ = surface_samples(collision_surface(obj, base_dir), cfg.contact.clearance_points, rng)
-        checks.insert(0, (own, cfg.antipodal.clearance))
+        checks.insert(0, (own, max(cfg.antipodal.clearance, shift)))
     keep, lost = _clear_of(spec, T, q, checks, n, rng)
     reasons = {"pregrasp_in_table": int(sampled - len(T)), "pregrasp_near_other_object": lost[-1]}
     if len(checks) == 2:
