@@ -454,6 +454,20 @@ def run_units(root: str | Path, scenes: list[SceneSpec], grippers: list[str], cf
             on_unit("scene", scene.id, g, y)
 
 
+def _die_with_parent() -> None:
+    """Worker initializer: on Linux, end this process when the one that spawned it dies (a killed
+    ``kinflow datagen`` leaves no workers behind; the units they were on are redone on resume)."""
+    import ctypes
+    import signal
+    import sys
+
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL("libc.so.6").prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        except OSError:
+            pass
+
+
 def process_map(jobs: int):
     """A ``map_fn`` that runs up to ``jobs`` units at once, each in a process of its own (spawned:
     no JAX state is forked), yielding results in order; what is still queued is cancelled when the
@@ -465,7 +479,8 @@ def process_map(jobs: int):
         work = list(work)
         if not work:
             return
-        ex = ProcessPoolExecutor(max_workers=max(1, min(jobs, len(work))), mp_context=mp.get_context("spawn"))
+        ex = ProcessPoolExecutor(max_workers=max(1, min(jobs, len(work))), mp_context=mp.get_context("spawn"),
+                                 initializer=_die_with_parent)
         try:
             futures = [ex.submit(fn, *job) for job in work]
             for f in futures:
