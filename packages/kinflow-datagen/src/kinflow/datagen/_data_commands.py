@@ -71,7 +71,7 @@ def datagen(
     if backend not in ("cpu", "mjx", "warp"):
         raise DatagenError(f"--backend must be cpu, mjx or warp, not '{backend}'")
     if ray and jobs > 1:
-        raise DatagenError("--jobs and --ray both say how units run: give one of them")
+        raise typer.BadParameter("--jobs and --ray both say how units run: give one of them", param_hint="--jobs")
     names = _grippers(gripper)
     eval_overrides = {}
     if quick:

@@ -131,7 +131,8 @@ class GripperPluginTests:
             pytest.skip(f"{spec.name}: no DoF, no grasps to generate")
         half = 0.03
         box = ObjectSpec(id="box", source="testing", primitives=[PrimitiveGeom(kind="box", size=(half,) * 3)], mass=0.2)
-        cfg = GraspDataConfig(seed=0, candidates_per_object=cls.candidates, keep_per_scene=cls.candidates, workers=1)
+        cfg = GraspDataConfig(seed=0, candidates_per_object=cls.candidates, keep_per_scene=cls.candidates, workers=1,
+                              placement_candidates=0)  # the shared grasps only: what the assertions below count
         stable, oy = object_unit(spec, box, cfg)
         scene = SceneSpec(id="scene_000000", table=TableSpec(),
                           objects=[PlacedObject(object=box, pose=Pose(pos=(0.0, 0.0, half)))])
