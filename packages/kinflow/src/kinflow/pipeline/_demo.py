@@ -30,7 +30,7 @@ MODES = ("plain", "guided")  # without / with collision-aware guidance
 # What each --device runs when an option is not given: a few minutes on 2 CPU cores, or a GPU-sized run
 # (the datagen and TrainConfig defaults, the reference network, the GPU judge (MuJoCo Warp, else MJX) with the reference protocol).
 DEVICE_DEFAULTS = {
-    "cpu": dict(scenes=4, candidates=48, per_placement=16, points=2048, resolution=160, grasps_per_scene=32, samples=32,
+    "cpu": dict(scenes=4, candidates=48, per_placement=0, points=2048, resolution=160, grasps_per_scene=32, samples=32,
                 max_steps=2000, model="small", quick_eval=True, min_held=12, fresh_scenes=3, fresh_target=25),
     "gpu": dict(scenes=16, candidates=512, per_placement=64, points=8192, resolution=320, grasps_per_scene=128, samples=256,
                 max_steps=10_000, model="reference", quick_eval=False, min_held=64, fresh_scenes=10, fresh_target=100),
@@ -48,7 +48,7 @@ class DemoConfig(BaseModel):
     minutes: float = Field(3.0, gt=0, description="training time budget")
     seed: int = 0
     candidates: int = Field(48, ge=1, description="sampled grasps per object and gripper")
-    per_placement: int = Field(16, ge=0, description="grasps sampled per object for where it lies in each scene "
+    per_placement: int = Field(0, ge=0, description="grasps sampled per object for where it lies in each scene "
                                                       "(GraspDataConfig.placement_candidates)")
     points: int = Field(2048, ge=64, description="points per scene cloud (and the network's input)")
     resolution: int = Field(160, ge=16, description="depth image size (pixels)")
