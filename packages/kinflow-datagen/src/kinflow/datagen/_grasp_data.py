@@ -20,7 +20,6 @@ from ._antipodal import AntipodalConfig, sample_antipodal, surface_samples
 from ._contact_matching import (
     ContactMatchingConfig,
     _on_accelerator,
-    clearances,
     open_until_clear,
     sample_contact_matching_many,
 )
@@ -28,7 +27,7 @@ from kinflow.core._dataset import Layout, merge_reasons
 from ._errors import DatagenWarning
 from ._geometry import collision_meshes, visual_mesh
 from ._gripper_frame import is_parallel_jaw
-from ._placement import placement_grasps
+from ._placement import clear_of, placement_grasps
 
 
 class GraspDataConfig(BaseModel):
@@ -148,25 +147,12 @@ def antipodal_candidates(spec: GripperSpec, mesh, cfg: GraspDataConfig, *, seed:
         T, q = T[clear], q[clear]
     if cfg.antipodal.clearance is not None and len(T):
         p, _ = surface_samples(mesh if surface is None else surface, cfg.contact.clearance_points, rng)
-        ok = _first_clear(spec, T, q, p, cfg.antipodal.clearance, n, rng)
+        ok, _ = clear_of(spec, T, q, [(p, cfg.antipodal.clearance)], n, rng)
         T, q = T[ok], q[ok]
     if len(T) > n:
         idx = np.sort(rng.choice(len(T), n, replace=False))
         T, q = T[idx], q[idx]
     return T, q, counts
-
-
-def _first_clear(spec, T, q, points, clearance: float, need: int, rng, block: int = 1024) -> np.ndarray:
-    """Sorted indices of up to ``need`` grasps clear of ``points`` by ``clearance``, checked in a
-    random order block by block until enough are found (the rest are never checked)."""
-    order = rng.permutation(len(T))
-    found = []
-    for a in range(0, len(order), block):
-        idx = order[a : a + block]
-        found.append(idx[clearances(spec, T[idx], q[idx], points) >= clearance])
-        if sum(len(f) for f in found) >= need:
-            break
-    return np.sort(np.concatenate(found)[:need]) if found else np.zeros(0, int)
 
 
 def table_clearance(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, placements: np.ndarray,

@@ -47,10 +47,11 @@ def table_pose(scene: SceneSpec, index: int) -> np.ndarray:
     return T[None]
 
 
-def _clear_of(spec, T, q, checks: list[tuple[np.ndarray, float]], need: int, rng):
+def clear_of(spec, T, q, checks: list[tuple[np.ndarray, float]], need: int, rng):
     """Sorted indices of up to ``need`` grasps whose collision primitives stay ``clearance`` off
     each point set of ``checks``, checked in a random order block by block (4 × ``need``, at most
-    1,024) until enough are found; also the count rejected by each check (of those checked)."""
+    1,024) until enough are found — the first ``need`` clear ones of that order, whatever the block
+    size; also the count rejected by each check (of those checked)."""
     block = min(1024, max(64, 4 * need))
     order = rng.permutation(len(T))
     found, lost = [], [0] * len(checks)
@@ -109,7 +110,7 @@ def placement_candidates(spec: GripperSpec, scene: SceneSpec, index: int, cfg, *
     if is_parallel_jaw(spec) and cfg.antipodal.clearance is not None:  # a shift moves no primitive farther than shift
         own, _ = surface_samples(collision_surface(obj, base_dir), cfg.contact.clearance_points, rng)
         checks.insert(0, (own, max(cfg.antipodal.clearance, shift)))
-    keep, lost = _clear_of(spec, T, q, checks, n, rng)
+    keep, lost = clear_of(spec, T, q, checks, n, rng)
     reasons = {"pregrasp_in_table": int(sampled - len(T)), "pregrasp_near_other_object": lost[-1]}
     if len(checks) == 2:
         reasons["pregrasp_in_object"] = lost[0]
