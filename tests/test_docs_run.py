@@ -40,7 +40,8 @@ RUN_HERE = {("grippers", "list"), ("grippers", "show"), ("grippers", "render"), 
 # must call the command; together they must pass every option the docs give it (or the docs give its default).
 BY_TEST = {
     ("demo",): ["tests/test_demo.py::test_demo_writes_a_complete_report"],
-    ("datagen",): ["packages/kinflow-datagen/tests/test_grasp_data.py::reference_dataset"],
+    ("datagen",): ["packages/kinflow-datagen/tests/test_grasp_data.py::reference_dataset",
+                   "packages/kinflow-datagen/tests/test_grasp_data.py::test_units_in_parallel_processes_give_the_same_dataset"],
     ("benchmark",): ["tests/test_benchmark.py::test_benchmark_cli_writes_the_table"],
     ("models", "export"): ["tests/test_training.py::test_models_export_cli_writes_a_weights_only_file"],
     ("grippers", "check"): ["packages/kinflow-datagen/tests/test_check.py::test_cli_passes_a_builtin_and_fails_a_broken_file"],
