@@ -56,6 +56,17 @@ def test_generate_then_resume(cli, tmp_path):
     run = read_run(_run_log(r.output))
     assert run.config["seed"] == 3 and len(run.metrics) == 1
     assert json.loads((out / "generate.json").read_text())["seed"] == 3
+    # --jobs: the scenes made in other processes are the same scenes
+    par = tmp_path / "parallel"
+    r = cli("scenes", "generate", "--n", "3", "--seed", "3", "-o", str(par), "--jobs", "2", *ARGS)
+    assert r.exit_code == 0 and "3 written, 0 already there" in r.output, r.output
+    for f in sorted(out.glob("scene_*")):
+        if f.suffix == ".json":
+            assert par.joinpath(f.name).read_text() == f.read_text(), f.name
+        else:
+            with np.load(f, allow_pickle=False) as a, np.load(par / f.name, allow_pickle=False) as b:
+                assert a.files == b.files and all(np.array_equal(a[k], b[k]) for k in a.files), f.name
+    assert len(read_run(_run_log(r.output)).metrics) == 3
 
 
 def test_generate_refuses_other_settings(cli, tmp_path):

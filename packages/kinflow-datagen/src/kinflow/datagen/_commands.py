@@ -112,6 +112,33 @@ def _reads_back(scene_path: Path, cloud_path: Path | None, log) -> bool:
         return False
 
 
+def make_scene(library, seed: int, i: int, scene_cfg, cloud_cfg, out: Path):
+    """Scene ``i`` of run ``seed`` (settled, saved) and its point cloud when ``cloud_cfg`` is given; a
+    module-level function so that ``--jobs`` can run it in other processes. Returns (i, metrics, the
+    removed objects, the warnings raised as (message, category, file, line))."""
+    from ._capture import scene_point_cloud
+    from ._errors import DatagenWarning
+    from ._scenes import generate_scene
+
+    name = f"scene_{i:06d}"
+    scene_path, cloud_path = out / f"{name}.json", out / f"{name}.cloud.npz"
+    t0 = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", DatagenWarning)
+        if scene_path.is_file():
+            scene = SceneSpec.load(scene_path)
+        else:
+            scene = generate_scene(library, scene_seed(seed, i), scene_cfg, scene_id=name, base_dir=out)
+            scene.save(scene_path)
+    t1 = time.perf_counter()
+    metrics = {"objects": len(scene.objects), "removed": len(scene.removed), "scene_s": t1 - t0}
+    if cloud_cfg is not None:
+        scene_point_cloud(scene, cloud_cfg, base_dir=out).save(cloud_path)
+        metrics["cloud_s"] = time.perf_counter() - t1
+    return i, metrics, [r.model_dump() for r in scene.removed], [(w.message, w.category, w.filename, w.lineno)
+                                                                   for w in caught]
+
+
 @scenes_app.command("generate")
 def generate(
     n: int = typer.Option(100, "--n", help="number of scenes"),
@@ -131,6 +158,8 @@ def generate(
     hulls: str = typer.Option("auto", help="auto, coacd or source (the hulls shipped with YCB / GSO)"),
     pad: Annotated[bool, typer.Option("--pad/--no-pad", help="a cloud with fewer points than --points repeats its "
                                       "points (marked invalid) instead of failing")] = False,
+    jobs: Annotated[int, typer.Option("--jobs", min=1, help="scenes made at once, each in a process of its own "
+                                      "(the same files as one by one)")] = 1,
 ) -> None:
     """Generate N settled scenes (SceneSpec JSON + point cloud NPZ); re-running skips finished ones."""
     from kinflow.core.cli import console, run_log
@@ -142,10 +171,10 @@ def generate(
         TimeRemainingColumn,
     )
 
-    from ._capture import CloudConfig, scene_point_cloud
+    from ._capture import CloudConfig
     from ._errors import DatagenError, DatagenWarning
     from ._export import bundle_objects
-    from ._scenes import SceneConfig, generate_scene
+    from ._scenes import SceneConfig
 
     if not 1 <= min_objects <= max_objects:
         raise DatagenError(f"--min-objects {min_objects} and --max-objects {max_objects}: need "
@@ -170,33 +199,31 @@ def generate(
         log.event("objects", f"{len(library)} objects from {objects}", ids=[o.id for o in library])
         bar.update(task, description="scenes", total=n, completed=0)
         written = skipped = 0
+        todo = []
         for i in range(start, start + n):
             name = f"scene_{i:06d}"
             scene_path, cloud_path = out / f"{name}.json", out / f"{name}.cloud.npz"
             if scene_path.is_file() and (not cloud or cloud_path.is_file()) and _reads_back(scene_path, cloud_path if cloud else None, log):
                 skipped += 1
                 bar.advance(task)
-                continue
-            t0 = time.perf_counter()
-            if scene_path.is_file():
-                scene = SceneSpec.load(scene_path)
             else:
-                with warnings.catch_warnings(record=True) as caught:
-                    warnings.simplefilter("always", DatagenWarning)
-                    scene = generate_scene(library, scene_seed(seed, i), scene_cfg, scene_id=name, base_dir=out)
-                _report(caught, log)
-                scene.save(scene_path)
-            t1 = time.perf_counter()
-            metrics = {"objects": len(scene.objects), "removed": len(scene.removed), "scene_s": t1 - t0}
-            if cloud:
-                pc = scene_point_cloud(scene, cloud_cfg, base_dir=out)
-                pc.save(cloud_path)
-                metrics["cloud_s"] = time.perf_counter() - t1
-                if written == 0:
-                    log.point_cloud(f"/scenes/{name}/cloud", pc.points)
+                todo.append((library, seed, i, scene_cfg, cloud_cfg if cloud else None, out))
+        if jobs > 1 and len(todo) > 1:
+            from ._grasp_data import process_map
+
+            results = process_map(jobs)(make_scene, todo)
+        else:
+            results = (make_scene(*job) for job in todo)
+        for i, metrics, removed, caught in results:
+            name = f"scene_{i:06d}"
+            scene_path = out / f"{name}.json"
+            _report([warnings.WarningMessage(m, c, f, ln) for m, c, f, ln in caught], log)
+            if cloud and written == 0:
+                from ._pointcloud import PointCloud
+
+                log.point_cloud(f"/scenes/{name}/cloud", PointCloud.load(out / f"{name}.cloud.npz").points)
             log.log_metrics(i, **metrics)
-            log.event("scene", f"wrote {scene_path}", path=str(scene_path),
-                      removed=[r.model_dump() for r in scene.removed])
+            log.event("scene", f"wrote {scene_path}", path=str(scene_path), removed=removed)
             written += 1
             bar.advance(task)
     console.print(f"[green]scenes[/]: {written} written, {skipped} already there, in {out}/  (run log: {log.path})")

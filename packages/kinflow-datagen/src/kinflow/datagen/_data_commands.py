@@ -107,7 +107,8 @@ def datagen(
 
     console.rule("stage 1: scenes and point clouds")
     generate_scenes(n=scenes, objects=objects, seed=seed, out=lay.scenes_dir, start=0, min_objects=1, max_objects=7,
-                    cloud=True, views="ring", n_views=None, resolution=resolution, points=points, noise=0.0, hulls="auto")
+                    cloud=True, views="ring", n_views=None, resolution=resolution, points=points, noise=0.0, hulls="auto",
+                    jobs=jobs)
     scene_list = [SceneSpec.load(p) for p in sorted(lay.scenes_dir.glob("scene_*.json"))][:scenes]
     n_objects = len({p.object.id for s in scene_list for p in s.objects})
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
