@@ -16,8 +16,10 @@ import pytest
 from kinflow.core import GraspSet
 from kinflow.core._dataset import Dataset, DatasetError
 
+# placement grasps are off here (their search is most of a unit's time at this size); the placement
+# tests below run them through a scene unit
 ARGS = ["--gripper", "franka", "--scenes", "2", "--quick", "--candidates", "12", "--resolution", "96",
-        "--points", "2000", "--seed", "3", "--keep", "1500", "--test-fraction", "0.1"]
+        "--points", "2000", "--seed", "3", "--keep", "1500", "--test-fraction", "0.1", "--per-placement", "0"]
 
 
 def kinflow(*args, env_extra=None, timeout=900, check=True):

@@ -156,25 +156,48 @@ def antipodal_candidates(spec: GripperSpec, mesh, cfg: GraspDataConfig, *, seed:
 
 
 def table_clearance(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, placements: np.ndarray,
-                    cfg: GraspDataConfig) -> np.ndarray:
+                    cfg: GraspDataConfig, block: int = 2048) -> np.ndarray:
     """(N,) lowest point of the gripper's collision primitives over the table top (m), in the best of
     ``placements`` (M, 4, 4) — the object's pose relative to the table top in each scene it rests in —
     with the fingers as the collision check poses them (open or at the grasp's DoFs)."""
+    from kinflow.core import collision_model
+
+    n = len(T_obj_base)
+    if collision_model(spec).n == 0 or n == 0 or len(placements) == 0:
+        return np.full(n, np.inf)
+    q = np.asarray(dofs, np.float32)
+    if _eval_config(cfg).collision_dofs == "open":
+        q = np.broadcast_to(np.asarray(spec.q_open, np.float32), q.shape)
+    placements = np.asarray(placements, np.float64)
+    m = len(placements)
+    placements = placements[np.minimum(np.arange(_bucket(m, 1)), m - 1)]  # repeats change no maximum
+    fn = _table_fn(spec)
+    out = np.empty(n)
+    for a in range(0, n, block):  # power-of-two blocks: a few compiled sizes for any N and M
+        idx = np.arange(a, min(a + block, n))
+        pad = idx[np.minimum(np.arange(_bucket(len(idx), 16)), len(idx) - 1)]
+        T = np.einsum("mij,njk->mnik", placements, T_obj_base[pad]).astype(np.float32)  # base over the table
+        out[idx] = np.asarray(fn(T, q[pad]), np.float64)[: len(idx)]
+    return out
+
+
+def _bucket(n: int, least: int) -> int:
+    return max(least, 1 << (n - 1).bit_length())
+
+
+def _table_fn(spec: GripperSpec):
+    """Jitted (T (M, N, 4, 4), q (N, D)) → (N,) the best placement's lowest primitive point, once per spec."""
     import jax
     import jax.numpy as jnp
 
     from kinflow.core import collision_model
 
-    cm = collision_model(spec)
-    n = len(T_obj_base)
-    if cm.n == 0 or n == 0 or len(placements) == 0:
-        return np.full(n, np.inf)
-    q = np.asarray(dofs, np.float32)
-    if _eval_config(cfg).collision_dofs == "open":
-        q = np.broadcast_to(np.asarray(spec.q_open, np.float32), q.shape)
-    T = np.einsum("mij,njk->mnik", placements, T_obj_base).astype(np.float32)  # (M, N, 4, 4) base over the table
-    low = jax.vmap(jax.vmap(lambda T_, q_: jnp.min(cm.lowest_points(T_, q_))), in_axes=(0, None))(jnp.asarray(T), jnp.asarray(q))
-    return np.asarray(low, np.float64).max(axis=0)
+    def build():
+        cm = collision_model(spec)
+        low = jax.vmap(jax.vmap(lambda T_, q_: jnp.min(cm.lowest_points(T_, q_))), in_axes=(0, None))
+        return jax.jit(lambda T, q: jnp.max(low(T, q), axis=0))
+
+    return spec.cached("table_clearance_fn", build)
 
 
 def object_unit(spec: GripperSpec, obj: ObjectSpec, cfg: GraspDataConfig, *, base_dir=None,

@@ -47,6 +47,9 @@ def table_pose(scene: SceneSpec, index: int) -> np.ndarray:
     return T[None]
 
 
+COARSE = 512  # points of the cheap first pass of a clearance check
+
+
 def clear_of(spec, T, q, checks: list[tuple[np.ndarray, float]], need: int, rng):
     """Sorted indices of up to ``need`` grasps whose collision primitives stay ``clearance`` off
     each point set of ``checks``, checked in a random order block by block (4 × ``need``, at most
@@ -60,9 +63,12 @@ def clear_of(spec, T, q, checks: list[tuple[np.ndarray, float]], need: int, rng)
         for k, (points, clearance) in enumerate(checks):
             if len(points) == 0 or len(idx) == 0:
                 continue
-            ok = clearances(spec, T[idx], q[idx], points) >= clearance
-            lost[k] += int((~ok).sum())
-            idx = idx[ok]
+            n0 = len(idx)
+            if len(points) >= 8 * COARSE:  # a grasp near a subset of the points is near the set: drop it cheaply first
+                idx = idx[clearances(spec, T[idx], q[idx], points[:: len(points) // COARSE]) >= clearance]
+            if len(idx):
+                idx = idx[clearances(spec, T[idx], q[idx], points) >= clearance]
+            lost[k] += n0 - len(idx)
         found.append(idx)
         if sum(len(f) for f in found) >= need:
             break
