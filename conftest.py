@@ -31,14 +31,3 @@ def _release_compiled_programs():
     if "jax" in sys.modules:
         sys.modules["jax"].clear_caches()
         gc.collect()
-
-
-# The longest modules start first: xdist (--dist loadscope) hands modules to workers in collection
-# order, so a long module collected late would run alone at the end while the other worker idles.
-LONG_FIRST = ("test_demo.py", "test_grasp_data.py", "test_training.py", "test_model_flownet.py", "test_warp.py",
-              "test_samplers.py", "test_benchmark.py", "test_docs_run.py")
-
-
-def pytest_collection_modifyitems(items):
-    rank = {name: i for i, name in enumerate(LONG_FIRST)}
-    items.sort(key=lambda item: rank.get(item.path.name, len(LONG_FIRST)))
