@@ -16,7 +16,7 @@ from kinflow.core import Dataset, GraspSet, read_run
 from kinflow_testing import run_cli
 from test_viewer import _frames_the_objects
 
-GRIPPERS = ("franka", "viperx")  # the two jaws: a hand's contact matching alone doubles the run (the default is franka,dexee)
+GRIPPERS = ("franka",)  # one gripper: each more compiles its own training graph and samplers (minutes on CI); several grippers in one model: test_training
 MODES = {"plain": "none", "guided": "collision-aware"}
 N = 8  # --samples
 FRESH, FRESH_TARGET = 1, 6  # the installed models' fresh scenes and lift-tested grasps per scene

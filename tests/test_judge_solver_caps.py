@@ -8,6 +8,8 @@ cap of 5 changed about a third of the verdicts on a YCB hull; that is the failur
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
 from kinflow_testing import shared_assets
@@ -16,8 +18,9 @@ from kinflow_testing import shared_assets
 @pytest.mark.shared_assets
 @pytest.mark.xfail(reason="with the reference physics (stiff condim-4 objects, tolerance 1e-8) MJX's default caps "
                           "10 / 25 no longer keep the CPU judge's verdicts on this GSO bottle: agreement 0.43 "
-                          "(held 0.64 uncapped vs 0.07 capped, 28 DEX-EE candidates); the caps must be chosen again",
-                   strict=False)
+                          "(held 0.64 uncapped vs 0.07 capped, 28 DEX-EE candidates); the caps must be chosen again; "
+                          "not run by default (56 s on a 2-core CPU for a known failure): KINFLOW_RUN_KNOWN_FAILURES=1 runs it",
+                   strict=False, run=bool(os.environ.get("KINFLOW_RUN_KNOWN_FAILURES")))
 def test_mjx_solver_caps_keep_the_verdicts_on_a_gso_mesh():
     from kinflow.core import GraspSet, registry
     from kinflow.datagen import load_gso

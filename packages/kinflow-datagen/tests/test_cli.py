@@ -103,6 +103,27 @@ def test_datagen_refuses_a_folder_of_other_settings_naming_the_field(cli, tmp_pa
         cli(*args, "--candidates", "8", "--per-placement", "0")
 
 
+def test_a_bad_recipe_is_one_error_naming_the_file_and_the_field(cli, tmp_path):
+    """Before anything is written: an unknown key, a wrong value, a scene count for a gripper the run
+    does not make, TOML that does not parse, a missing file."""
+    from kinflow.core import KinflowError
+
+    out = tmp_path / "ds"
+    cases = {"unknown.toml": ("seed = 3\nsamples = 5\n", r"unknown.toml: field 'samples': Extra inputs"),
+             "value.toml": ("scenes = 0\n", r"value.toml: field 'scenes': Input should be greater than or equal to 1"),
+             "table.toml": ('gripper = "franka"\n[scenes_per_gripper]\nshadow = 3\n',
+                            r"table.toml: field 'scenes_per_gripper.shadow': not one of this run's grippers \(franka\)"),
+             "count.toml": ("[scenes_per_gripper]\nfranka = -1\n", r"count.toml: field 'scenes_per_gripper.franka': Input should be"),
+             "syntax.toml": ("seed = = 3\n", r"syntax.toml: not valid TOML")}
+    for name, (text, message) in cases.items():
+        (tmp_path / name).write_text(text)
+        with pytest.raises(KinflowError, match=message):
+            cli("datagen", "--recipe", str(tmp_path / name), "-o", str(out))
+    with pytest.raises(KinflowError, match="missing.toml: recipe file not found"):
+        cli("datagen", "--recipe", str(tmp_path / "missing.toml"), "-o", str(out))
+    assert not out.exists()
+
+
 def _picture(path) -> np.ndarray:
     data = path.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000

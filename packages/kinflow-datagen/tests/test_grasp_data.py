@@ -215,10 +215,26 @@ def test_object_units_in_groups_write_each_objects_own_file(reference_dataset, t
 
 
 def test_units_in_parallel_processes_give_the_same_dataset(reference_dataset, tmp_path):
-    """--jobs 2: two units at a time, each in a spawned process; every file equals the one-by-one run's."""
+    """--jobs 2: two units at a time, each in a spawned process; every file equals the one-by-one run's.
+    The options come from a recipe file (the command line's --seed wins over its seed) that adds a
+    second gripper on the first scene only: the first gripper's files are still the reference's."""
+    recipe = tmp_path / "recipe.toml"
+    recipe.write_text('gripper = "franka,viperx"\nscenes = 2\nquick = true\ncandidates = 12\nresolution = 96\n'
+                      'points = 2000\nseed = 99\nkeep = 1500\ntest_fraction = 0.1\nper_placement = 0\n'
+                      '[scenes_per_gripper]\nviperx = 1\n')
     root = tmp_path / "data"
-    kinflow("datagen", *ARGS, "-o", str(root), "--jobs", "2")
-    assert content(root) == content(reference_dataset)
+    kinflow("datagen", "--recipe", str(recipe), "--seed", "3", "-o", str(root), "--jobs", "2")
+    got, ref = content(root), content(reference_dataset)
+    assert {k: v for k, v in got.items() if "viperx" not in k and k not in ("datagen.json", "manifest.json")} == \
+        {k: v for k, v in ref.items() if k not in ("datagen.json", "manifest.json")}
+    assert got["datagen.json"] == {**ref["datagen.json"], "grippers": {**ref["datagen.json"]["grippers"],
+                                                                         "viperx": got["datagen.json"]["grippers"]["viperx"]}}
+    info = Dataset(root).info()["grippers"]
+    assert (info["franka"]["scenes"], info["viperx"]["scenes"]) == (2, 1)
+    first, second = Dataset(root).scene_ids()
+    assert (root / "grasps" / first / "viperx.npz").is_file() and not (root / "grasps" / second / "viperx.npz").exists()
+    first_objects = {p.object.id for p in Dataset(root).scene(first).objects}
+    assert {p.parent.name for p in (root / "objects").glob("*/viperx.npz")} == first_objects
 
 
 @pytest.mark.slow

@@ -5,9 +5,10 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
-from typing import Optional
+from typing import Annotated, Optional
 
 import typer
+from pydantic import BaseModel, ConfigDict, Field
 
 from kinflow.core import atomic_write_bytes, hookimpl
 
@@ -33,7 +34,50 @@ def _grippers(arg: str) -> list[str]:
     return names
 
 
+class DatagenRecipe(BaseModel):
+    """A dataset's recipe in a TOML file: any of ``kinflow datagen``'s data options (``per_placement``
+    for ``--per-placement``, ...) and a ``[scenes_per_gripper]`` table (a gripper's own scene count;
+    ``scenes`` is every other's, and stage 1 makes as many scenes as the largest count)."""
+
+    model_config = ConfigDict(extra="forbid")
+    gripper: Optional[str] = None
+    scenes: Optional[int] = Field(None, ge=1)
+    objects: Optional[str] = None
+    seed: Optional[int] = None
+    candidates: Optional[int] = Field(None, ge=1)
+    per_placement: Optional[int] = Field(None, ge=0)
+    keep: Optional[int] = Field(None, ge=1)
+    test_fraction: Optional[float] = Field(None, ge=0.0, le=1.0)
+    quick: Optional[bool] = None
+    points: Optional[int] = Field(None, ge=1)
+    resolution: Optional[int] = Field(None, ge=16)
+    scenes_per_gripper: dict[str, Annotated[int, Field(ge=1)]] = {}
+
+
+def load_recipe(path: Path) -> DatagenRecipe:
+    """The recipe in ``path``; one error naming the file and the field when it is not one."""
+    import tomllib
+
+    from pydantic import ValidationError
+
+    from ._errors import DatagenError
+
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise DatagenError(f"{path}: recipe file not found") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise DatagenError(f"{path}: not valid TOML ({str(exc).splitlines()[0]})") from None
+    try:
+        return DatagenRecipe.model_validate(data)
+    except ValidationError as exc:
+        e = exc.errors()[0]
+        field = ".".join(str(x) for x in e["loc"])
+        raise DatagenError(f"{path}: field '{field}': {e['msg']}") from None
+
+
 def datagen(
+    ctx: typer.Context,
     gripper: str = typer.Option("all", "--gripper", help="a gripper name, a comma-separated list, or 'all'"),
     scenes: int = typer.Option(20, "--scenes", min=1, help="number of cluttered scenes"),
     objects: str = typer.Option("procedural", "--objects", help="'procedural' or a folder (YCB, GSO or meshes)"),
@@ -56,6 +100,8 @@ def datagen(
     ray: Optional[str] = typer.Option(None, "--ray", help="Ray cluster address ('local' starts one) for the grasp units"),
     points: int = typer.Option(15_000, min=1, help="points per scene cloud"),
     resolution: int = typer.Option(480, min=16, help="depth image size (pixels)"),
+    recipe: Optional[Path] = typer.Option(None, "--recipe", help="a TOML file of these options and scenes per "
+                                          "gripper (configs/training-set.toml); options given here win"),
 ) -> None:
     """Scenes → per-object grasps (impulse test) → per-scene grasps (collision check, lift test) → dataset."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -72,7 +118,22 @@ def datagen(
         raise DatagenError(f"--backend must be cpu, mjx or warp, not '{backend}'")
     if ray and jobs > 1:
         raise typer.BadParameter("--jobs and --ray both say how units run: give one of them", param_hint="--jobs")
+    per_gripper: dict[str, int] = {}
+    if recipe is not None:
+        r = load_recipe(recipe)
+        given = {k: getattr(r, k) for k in r.model_fields_set - {"scenes_per_gripper"}
+                 if getattr(ctx.get_parameter_source(k), "name", None) != "COMMANDLINE"}
+        gripper, scenes, objects, seed = (given.get(k, v) for k, v in
+                                          (("gripper", gripper), ("scenes", scenes), ("objects", objects), ("seed", seed)))
+        candidates, per_placement, keep, test_fraction = (given.get(k, v) for k, v in (
+            ("candidates", candidates), ("per_placement", per_placement), ("keep", keep), ("test_fraction", test_fraction)))
+        quick, points, resolution = (given.get(k, v) for k, v in (("quick", quick), ("points", points), ("resolution", resolution)))
+        per_gripper = r.scenes_per_gripper
     names = _grippers(gripper)
+    if unknown := sorted(set(per_gripper) - set(names)):
+        raise DatagenError(f"{recipe}: field 'scenes_per_gripper.{unknown[0]}': not one of this run's grippers ({', '.join(names)})")
+    counts = {g: per_gripper.get(g, scenes) for g in names}  # scenes per gripper: its prefix of the scene list
+    scenes = max(counts.values())
     eval_overrides = {}
     if quick:
         from kinflow.eval import EvalConfig
@@ -110,16 +171,17 @@ def datagen(
                     cloud=True, views="ring", n_views=None, resolution=resolution, points=points, noise=0.0, hulls="auto",
                     jobs=jobs)
     scene_list = [SceneSpec.load(p) for p in sorted(lay.scenes_dir.glob("scene_*.json"))][:scenes]
-    n_objects = len({p.object.id for s in scene_list for p in s.objects})
+    def objects_of(g):
+        return {p.object.id for s in scene_list[: counts[g]] for p in s.objects}
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     mapper = ray_map(ray) if ray else process_map(jobs) if jobs > 1 else None
-    with run_log("datagen", {**settings, "out": str(out), "scenes": scenes, "ray": ray, "jobs": jobs}) as log, \
+    with run_log("datagen", {**settings, "out": str(out), "scenes": scenes, "scenes_per_gripper": counts, "ray": ray,
+                             "jobs": jobs, "recipe": None if recipe is None else str(recipe)}) as log, \
             Progress(*columns, console=console) as bar:
-        t_obj = bar.add_task("stage 2: object grasps (sample + impulse test)", total=n_objects * len(names))
-        t_scene = bar.add_task("stage 3: scene grasps (collision + lift test)", total=len(scene_list) * len(names))
-        done = {"object": sum(lay.object_grasps(o, g).is_file() for g in names
-                              for o in {p.object.id for s in scene_list for p in s.objects}),
-                "scene": sum(lay.grasps(s.id, g).is_file() for g in names for s in scene_list)}
+        t_obj = bar.add_task("stage 2: object grasps (sample + impulse test)", total=sum(len(objects_of(g)) for g in names))
+        t_scene = bar.add_task("stage 3: scene grasps (collision + lift test)", total=sum(counts.values()))
+        done = {"object": sum(lay.object_grasps(o, g).is_file() for g in names for o in objects_of(g)),
+                "scene": sum(lay.grasps(s.id, g).is_file() for g in names for s in scene_list[: counts[g]])}
         bar.update(t_obj, completed=done["object"])
         bar.update(t_scene, completed=done["scene"])
         t0 = {"object": time.perf_counter(), "scene": None}
@@ -138,7 +200,9 @@ def datagen(
                           reasons=y["reasons"])
             bar.advance(t_obj if stage == "object" else t_scene)
 
-        run_units(out, scene_list, names, cfg, base_dir=lay.scenes_dir, on_unit=on_unit, map_fn=mapper)
+        for n in sorted(set(counts.values()), reverse=True):  # grippers of one scene count share a call
+            run_units(out, scene_list[:n], [g for g in names if counts[g] == n], cfg, base_dir=lay.scenes_dir,
+                      on_unit=on_unit, map_fn=mapper)
         manifest = write_manifest(out, config=settings, grippers=settings["grippers"], test_fraction=test_fraction)
         info = Dataset(out).info()
         log.event("dataset", f"wrote {lay.manifest}", info=info)
