@@ -24,6 +24,12 @@ from kinflow.core.flow import so3_exp
 from ._gripper_frame import approach_axis, fingertips
 
 
+def pow2_bucket(n: int, least: int) -> int:
+    """The power of two ≥ ``n`` (at least ``least``): the padded size of a batch of ``n``, so that a
+    jitted program compiles once per bucket instead of once per size."""
+    return max(least, 1 << (n - 1).bit_length())
+
+
 class ContactMatchingConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -439,8 +445,7 @@ def clearances(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, poin
     out = np.empty(n)
     for a in range(0, n, block):
         idx = np.arange(a, min(a + block, n))
-        size = max(16, 1 << (len(idx) - 1).bit_length())
-        pad = idx[np.minimum(np.arange(size), len(idx) - 1)]
+        pad = idx[np.minimum(np.arange(pow2_bucket(len(idx), 16)), len(idx) - 1)]
         out[idx] = np.asarray(fn(jnp.asarray(T[pad]), jnp.asarray(q[pad]), P))[: len(idx)]
     return out
 

@@ -21,6 +21,7 @@ from ._contact_matching import (
     ContactMatchingConfig,
     _on_accelerator,
     open_until_clear,
+    pow2_bucket,
     sample_contact_matching_many,
 )
 from kinflow.core._dataset import Layout, merge_reasons
@@ -170,19 +171,15 @@ def table_clearance(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray,
         q = np.broadcast_to(np.asarray(spec.q_open, np.float32), q.shape)
     placements = np.asarray(placements, np.float64)
     m = len(placements)
-    placements = placements[np.minimum(np.arange(_bucket(m, 1)), m - 1)]  # repeats change no maximum
+    placements = placements[np.minimum(np.arange(pow2_bucket(m, 1)), m - 1)]  # repeats change no maximum
     fn = _table_fn(spec)
     out = np.empty(n)
     for a in range(0, n, block):  # power-of-two blocks: a few compiled sizes for any N and M
         idx = np.arange(a, min(a + block, n))
-        pad = idx[np.minimum(np.arange(_bucket(len(idx), 16)), len(idx) - 1)]
+        pad = idx[np.minimum(np.arange(pow2_bucket(len(idx), 16)), len(idx) - 1)]
         T = np.einsum("mij,njk->mnik", placements, T_obj_base[pad]).astype(np.float32)  # base over the table
         out[idx] = np.asarray(fn(T, q[pad]), np.float64)[: len(idx)]
     return out
-
-
-def _bucket(n: int, least: int) -> int:
-    return max(least, 1 << (n - 1).bit_length())
 
 
 def _table_fn(spec: GripperSpec):
