@@ -54,11 +54,18 @@ class DatagenRecipe(BaseModel):
     scenes_per_gripper: dict[str, Annotated[int, Field(ge=1)]] = {}
 
 
+RECIPE_OPTIONS = ("gripper", "scenes", "objects", "seed", "candidates", "per_placement", "keep", "test_fraction",
+                  "quick", "points", "resolution")
+assert set(DatagenRecipe.model_fields) == {*RECIPE_OPTIONS, "scenes_per_gripper"}
+
+
 def load_recipe(path: Path) -> DatagenRecipe:
     """The recipe in ``path``; one error naming the file and the field when it is not one."""
     import tomllib
 
     from pydantic import ValidationError
+
+    from kinflow.core._scene import first_error
 
     from ._errors import DatagenError
 
@@ -71,9 +78,8 @@ def load_recipe(path: Path) -> DatagenRecipe:
     try:
         return DatagenRecipe.model_validate(data)
     except ValidationError as exc:
-        e = exc.errors()[0]
-        field = ".".join(str(x) for x in e["loc"])
-        raise DatagenError(f"{path}: field '{field}': {e['msg']}") from None
+        field, msg = first_error(exc)
+        raise DatagenError(f"{path}: field '{field}': {msg}") from None
 
 
 def datagen(
@@ -121,13 +127,12 @@ def datagen(
     per_gripper: dict[str, int] = {}
     if recipe is not None:
         r = load_recipe(recipe)
-        given = {k: getattr(r, k) for k in r.model_fields_set - {"scenes_per_gripper"}
-                 if getattr(ctx.get_parameter_source(k), "name", None) != "COMMANDLINE"}
-        gripper, scenes, objects, seed = (given.get(k, v) for k, v in
-                                          (("gripper", gripper), ("scenes", scenes), ("objects", objects), ("seed", seed)))
-        candidates, per_placement, keep, test_fraction = (given.get(k, v) for k, v in (
-            ("candidates", candidates), ("per_placement", per_placement), ("keep", keep), ("test_fraction", test_fraction)))
-        quick, points, resolution = (given.get(k, v) for k, v in (("quick", quick), ("points", points), ("resolution", resolution)))
+        options = RECIPE_OPTIONS  # the command's own parameter names, in the order unpacked below
+        given = {k: getattr(r, k) for k in r.model_fields_set & set(options)
+                 if getattr(ctx.get_parameter_source(k), "name", None) != "COMMANDLINE"}  # the command line wins
+        values = {**{k: ctx.params[k] for k in options}, **given}
+        gripper, scenes, objects, seed, candidates, per_placement, keep, test_fraction, quick, points, resolution = (
+            values[k] for k in options)
         per_gripper = r.scenes_per_gripper
     names = _grippers(gripper)
     if unknown := sorted(set(per_gripper) - set(names)):
@@ -171,6 +176,7 @@ def datagen(
                     cloud=True, views="ring", n_views=None, resolution=resolution, points=points, noise=0.0, hulls="auto",
                     jobs=jobs)
     scene_list = [SceneSpec.load(p) for p in sorted(lay.scenes_dir.glob("scene_*.json"))][:scenes]
+
     def objects_of(g):
         return {p.object.id for s in scene_list[: counts[g]] for p in s.objects}
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
