@@ -119,6 +119,19 @@ def test_models_export_cli_writes_a_weights_only_file(toy, tmp_path):
     assert meta["weights_only"] and meta["results"]["grippers"]["franka"]["success_rate"] == 0.5
 
 
+def test_a_checkpoint_is_a_path_or_an_installed_models_name(tmp_path, monkeypatch):
+    from kinflow.core.train._models import InstalledModel, ModelError, checkpoint_path
+
+    shipped = InstalledModel("jaws-small", tmp_path / "pkg" / "jaws-small.npz", ("franka",), "kinflow-models", "0.2.0")
+    monkeypatch.chdir(tmp_path)
+    assert checkpoint_path("jaws-small", [shipped]) == shipped.path
+    assert checkpoint_path("runs/a.npz", [shipped]) == tmp_path.joinpath("runs/a.npz").relative_to(tmp_path)
+    (tmp_path / "jaws-small").write_bytes(b"")  # a file of that name wins: a path is a path
+    assert checkpoint_path("jaws-small", [shipped]) == tmp_path.joinpath("jaws-small").relative_to(tmp_path)
+    with pytest.raises(ModelError, match=r"jaws-large: no such checkpoint file.*\['jaws-small'\]"):
+        checkpoint_path("jaws-large", [shipped])
+
+
 def test_checkpoint_errors_name_the_file(toy, tmp_path):
     r = train(config(toy, tmp_path / "c", steps=2))
     path = r["checkpoint"]

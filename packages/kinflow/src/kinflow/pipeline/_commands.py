@@ -116,7 +116,8 @@ def demo(
 
 
 def benchmark(
-    checkpoint: Path = typer.Option(..., "--checkpoint", help="a model checkpoint (.npz)"),
+    checkpoint: Path = typer.Option(..., "--checkpoint", help="a model checkpoint (.npz), or an installed model's "
+                                    "name (kinflow models list)"),
     data: Path = typer.Option(..., "--data", help="a dataset folder whose scenes are evaluated"),
     out: Path = typer.Option(Path("benchmark"), "-o", "--out", help="folder for benchmark.json / benchmark.md"),
     gripper: str = typer.Option("", "--gripper", help="grippers to evaluate (default: every one the model knows)"),
@@ -135,9 +136,11 @@ def benchmark(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from kinflow.core.cli import console, run_log
+    from kinflow.core.train._models import checkpoint_path
 
     from ._benchmark import run_benchmark
 
+    checkpoint = checkpoint_path(checkpoint)
     names = [s.strip() for s in gripper.split(",") if s.strip()] or None
     if target < 1 or batch < 1 or rounds < 1:
         raise typer.BadParameter("--target, --batch and --rounds must be at least 1")

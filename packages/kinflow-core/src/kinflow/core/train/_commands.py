@@ -67,8 +67,9 @@ def train_cmd(
     steps: Optional[int] = typer.Option(None, "--steps", help="override the config's number of steps"),
     dataset: Optional[str] = typer.Option(None, "--dataset", help="override the config's dataset folder"),
     out: Optional[str] = typer.Option(None, "--out", help="override the config's output folder"),
-    init: Optional[Path] = typer.Option(None, "--init", help="start from this checkpoint's weights (fine-tuning; "
-                                        "same network, fresh optimiser; a gripper it lacks starts fresh)"),
+    init: Optional[Path] = typer.Option(None, "--init", help="start from this checkpoint's weights, or an installed "
+                                        "model's (its name, e.g. jaws-small; fine-tuning: same network, fresh "
+                                        "optimiser; a gripper it lacks starts fresh)"),
     max_minutes: Optional[float] = typer.Option(None, "--max-minutes", min=0.0, help="stop after this long, with a "
                                                 "checkpoint (continue with --resume)"),
 ) -> None:
@@ -79,7 +80,10 @@ def train_cmd(
     from ._config import TrainConfig
     from ._trainer import train
 
+    from ._models import checkpoint_path
+
     cfg = TrainConfig.from_file(config, steps=steps, dataset=dataset, out=out)
+    init = None if init is None else checkpoint_path(init)
     cols = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("loss {task.fields[loss]}"),
             TimeRemainingColumn())
     with run_log("train", cfg.model_dump(mode="json")) as log, Progress(*cols, console=console) as bar:
@@ -164,8 +168,8 @@ def _cloud_labels(scene: Path, pts):
 
 def sample_cmd(
     checkpoint: Optional[Path] = typer.Option(
-        None, "--checkpoint", help="a checkpoint written by kinflow train (default: the installed model that knows "
-        "the gripper, see kinflow models list)"),
+        None, "--checkpoint", help="a checkpoint written by kinflow train, or an installed model's name (default: "
+        "the installed model that knows the gripper, see kinflow models list)"),
     scene: Path = typer.Option(..., "--scene", help="scene JSON (with its .cloud.npz), cloud .npz, .ply or .npy"),
     gripper: str = typer.Option(..., "--gripper"),
     n: int = typer.Option(100, "-n", help="grasps to sample"),
@@ -186,13 +190,14 @@ def sample_cmd(
     from .._registry import registry
     from ..cli import console, run_log
     from ..flow import time_grid
+    from ._models import checkpoint_path, default_model
     from ._sample import assign_objects, make_sampler, to_grasp_set
     from ._trainer import load_model
 
     registry.get(gripper)
-    if checkpoint is None:
-        from ._models import default_model
-
+    if checkpoint is not None:
+        checkpoint = checkpoint_path(checkpoint)
+    else:
         model = default_model(gripper)
         checkpoint = model.path
         console.print(f"model: {model.name} from {model.distribution} {model.version}")

@@ -2,7 +2,8 @@
 
 A model package (e.g. ``kinflow-models``) names a module whose ``kinflow_models()`` returns the
 paths of its weights-only checkpoints (:func:`export_weights`). ``kinflow sample`` without
-``--checkpoint`` uses the first installed model that knows the gripper.
+``--checkpoint`` uses the first installed model that knows the gripper; ``--checkpoint`` and
+``kinflow train --init`` also take an installed model's name (:func:`checkpoint_path`).
 """
 
 from __future__ import annotations
@@ -60,3 +61,18 @@ def default_model(gripper: str, models: list[InstalledModel] | None = None) -> I
     known = {m.name: list(m.grippers) for m in models}
     raise ModelError(f"no --checkpoint given and no installed model knows gripper '{gripper}' "
                      f"(installed: {known or 'none; pip install kinflow-models'})")
+
+
+def checkpoint_path(value: str | Path, models: list[InstalledModel] | None = None) -> Path:
+    """``value`` as a checkpoint file: a path as given, or the name of an installed model
+    (``jaws-small``; ``kinflow models list``) as that model's file. A bare name that is neither
+    is one error naming both readings."""
+    p = Path(value)
+    if p.exists() or p.suffix or len(p.parts) != 1:
+        return p
+    models = installed_models() if models is None else models
+    for m in models:
+        if m.name == p.name:
+            return m.path
+    raise ModelError(f"{value}: no such checkpoint file, and no installed model of that name "
+                     f"(installed: {[m.name for m in models] or 'none; pip install kinflow-models'})")
