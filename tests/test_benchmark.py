@@ -57,7 +57,8 @@ def test_benchmark_cli_writes_the_table(trained, tmp_path):
     assert p.returncode == 2 and "no scenes in split 'test'" in p.stderr + p.stdout, p.stdout[-2000:] + p.stderr[-2000:]
     p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "benchmark", "--checkpoint", str(ckpt), "--data", str(toy),
                         "--split", "all", "-o", str(tmp_path / "bench"), "--quick", "--target", "4", "--batch", "8",
-                        "--rounds", "1", "--scenes", "2"], capture_output=True, text=True, env=env, timeout=600)
+                        "--rounds", "1", "--scenes", "2", "--steps", "4", "--method", "heun", "--guidance", "1.5"],
+                       capture_output=True, text=True, env=env, timeout=600)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
     assert "| franka | 2 |" in p.stdout and (tmp_path / "bench" / "benchmark.md").is_file()
     assert list((tmp_path / "runs").glob("benchmark-*.mcap"))
@@ -65,6 +66,8 @@ def test_benchmark_cli_writes_the_table(trained, tmp_path):
     r = rep["grippers"]["franka"]
     rows = [s for s in rep["scenes"] if s["gripper"] == "franka"]
     assert len(rows) == 2 == r["scenes"] and rep["protocol"] == "quick"
+    assert rep["sampler"] == {"steps": 4, "method": "heun", "guidance": 1.5} \
+        and "4 heun steps with guidance 1.5" in (tmp_path / "bench" / "benchmark.md").read_text()
     for s in rows:  # one round of 8, the first 4 collision-free lift-tested
         assert s["sampled"] == 8 and s["lift_tested"] == min(4, s["collision_free"]) and s["held"] <= s["lift_tested"]
     assert r["lift_tested"] == sum(s["lift_tested"] for s in rows) and r["held"] == sum(s["held"] for s in rows)

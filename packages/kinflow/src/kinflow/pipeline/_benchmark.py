@@ -21,7 +21,7 @@ from kinflow.core import GraspSet, atomic_write_bytes
 
 
 def _sample_scene(net, tcfg, gripper: str, scene, cloud, *, target: int, batch: int, max_rounds: int, seed: int,
-                  ecfg, backend: str, base_dir, guidance: bool = True):
+                  ecfg, backend: str, base_dir, guidance: bool = True, sampler: dict | None = None):
     """Sampled grasps of one scene until ``target`` are collision-free: (all sampled, their
     collision results, indices of the first ``target`` collision-free)."""
     import jax
@@ -29,13 +29,13 @@ def _sample_scene(net, tcfg, gripper: str, scene, cloud, *, target: int, batch: 
     from kinflow.core.train import assign_objects, make_sampler, to_grasp_set
     from kinflow.eval import collision_check
 
-    sampler = make_sampler(net, gripper, n=batch, flow=tcfg.flow, dummy=tcfg.dummy, collision_guidance=guidance,
-                           table_height=scene.table.height if scene.table is not None else None)
+    sample = make_sampler(net, gripper, n=batch, flow=tcfg.flow, dummy=tcfg.dummy, collision_guidance=guidance,
+                          table_height=scene.table.height if scene.table is not None else None, **(sampler or {}))
     pts = jax.numpy.asarray(cloud.points)
     sets, cols = [], []
     n_free = 0
     for r in range(max_rounds):
-        state = sampler(pts, jax.random.PRNGKey(seed * 1000 + r))
+        state = sample(pts, jax.random.PRNGKey(seed * 1000 + r))
         gs = assign_objects(to_grasp_set(gripper, state, scene_id=scene.id), cloud.points, cloud.object_index,
                             [o.object.id for o in scene.objects])
         col = collision_check(scene, gripper, gs, ecfg, backend=backend, base_dir=base_dir)
@@ -55,7 +55,8 @@ def _sample_scene(net, tcfg, gripper: str, scene, cloud, *, target: int, batch: 
 def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, grippers: list[str] | None = None,
                   split: str = "test", scenes: int | None = None, target: int = 100, batch: int = 100,
                   max_rounds: int = 5, seed: int = 0, quick: bool = False, backend: str = "cpu",
-                  progress=None, all_scenes: bool = False, grasps_dir: str | Path | None = None) -> dict:
+                  progress=None, all_scenes: bool = False, grasps_dir: str | Path | None = None,
+                  steps: int = 20, method: str = "euler", guidance: float = 2.0) -> dict:
     """Evaluate ``checkpoint`` on the ``split`` scenes of dataset ``data``; writes
     ``benchmark.json`` and ``benchmark.md`` into ``out`` and returns the JSON's content.
 
@@ -64,7 +65,8 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
     that gripper and counted as ``ungraspable``; ``all_scenes`` keeps it. Scenes without grasp data
     for the gripper (a scenes-only folder) are all evaluated. With ``grasps_dir``, the lift-tested
     grasps of every scene are saved there (``{gripper}-{scene}.npz``, labels = held, the lift
-    test's outcome in ``extra``)."""
+    test's outcome in ``extra``). ``steps``, ``method``, ``guidance``: the sampler's integration steps,
+    method (euler or heun) and classifier-free guidance weight (1 = off), as ``kinflow sample``'s."""
     from kinflow.core import Dataset, Layout, registry
     from kinflow.core.train import load_model
     from kinflow.eval import EvalConfig, lift_test, njd_of, success_rate
@@ -81,6 +83,9 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
     split_ids = ds.scene_ids(split)
     if not split_ids:
         raise ValueError(f"{data}: no scenes in split '{split}'")
+    if method not in ("euler", "heun") or steps < 1:
+        raise ValueError(f"sampler: method must be euler or heun and steps at least 1 (got {method!r}, {steps})")
+    sampler = {"steps": steps, "method": method, "guidance": guidance}
     ecfg = EvalConfig.quick() if quick else EvalConfig()
     rows, per_scene = {}, []
     t_all = time.perf_counter()
@@ -102,7 +107,7 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
         for k, sid in enumerate(sids):
             scene, cloud = ds.scene(sid), ds.cloud(sid)
             gs, ok, pick = _sample_scene(net, tcfg, g, scene, cloud, target=target, batch=batch, max_rounds=max_rounds,
-                                         seed=seed + k, ecfg=ecfg, backend=backend, base_dir=base_dir)
+                                         seed=seed + k, ecfg=ecfg, backend=backend, base_dir=base_dir, sampler=sampler)
             sub = gs.subset(pick)
             lift = lift_test(scene, g, sub, ecfg, backend=backend, base_dir=base_dir) if len(sub) else None
             held = lift.success if lift is not None else np.zeros(0, bool)
@@ -134,7 +139,7 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
                    "collision_rate": cr.rate, "njd": njd if njd is None or np.isfinite(njd) else None,
                    "seconds": time.perf_counter() - t0}
     report = {"checkpoint": str(checkpoint), "data": str(data), "split": split, "protocol": "quick" if quick else "reference",
-              "target_collision_free": target, "batch": batch, "max_rounds": max_rounds, "seed": seed,
+              "target_collision_free": target, "batch": batch, "max_rounds": max_rounds, "seed": seed, "sampler": sampler,
               "backend": backend, "machine": f"{platform.machine()}, {os.cpu_count()} cores",
               "train_step": meta.get("step") if isinstance(meta, dict) else None,
               "seconds": time.perf_counter() - t_all, "grippers": rows, "scenes": per_scene}
@@ -145,8 +150,10 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
 
 def markdown(report: dict) -> str:
     """The benchmark's table, as the paper's Table I plus the raw and collision rates."""
+    smp = report.get("sampler") or {"steps": 20, "method": "euler", "guidance": 2.0}
     lines = [f"Checkpoint `{report['checkpoint']}` on `{report['data']}` ({report['split']} split, "
-             f"{report['protocol']} protocol, {report['backend']} judge, {report['machine']}, "
+             f"{report['protocol']} protocol, {report['backend']} judge, sampler {smp['steps']} {smp['method']} steps "
+             f"with guidance {smp['guidance']:g}, {report['machine']}, "
              f"{report['seconds'] / 60:.1f} min)", "",
              "| gripper | scenes | success (95 % CI) | NJD | raw rate | collisions before filtering | lift-tested |",
              "|---|---:|---|---:|---:|---:|---:|"]

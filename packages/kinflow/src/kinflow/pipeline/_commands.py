@@ -127,6 +127,9 @@ def benchmark(
     batch: int = typer.Option(100, "--batch", help="grasps sampled per round"),
     rounds: int = typer.Option(5, "--rounds", help="sampling rounds per scene at most"),
     seed: int = typer.Option(0, "--seed"),
+    steps: int = typer.Option(20, "--steps", help="the sampler's integration steps"),
+    method: str = typer.Option("euler", "--method", help="euler or heun"),
+    guidance: float = typer.Option(2.0, "--guidance", help="classifier-free guidance weight on pose (1 = off)"),
     quick: bool = typer.Option(False, "--quick", help="short simulations (smoke runs; never in a results table)"),
     all_scenes: bool = typer.Option(False, "--all-scenes", help="also scenes whose data holds no grasp for the "
                                     "gripper (left out by default, as the paper's test set holds graspable objects only)"),
@@ -142,11 +145,14 @@ def benchmark(
 
     checkpoint = checkpoint_path(checkpoint)
     names = [s.strip() for s in gripper.split(",") if s.strip()] or None
-    if target < 1 or batch < 1 or rounds < 1:
-        raise typer.BadParameter("--target, --batch and --rounds must be at least 1")
+    if target < 1 or batch < 1 or rounds < 1 or steps < 1:
+        raise typer.BadParameter("--target, --batch, --rounds and --steps must be at least 1")
+    if method not in ("euler", "heun"):
+        raise typer.BadParameter(f"--method must be euler or heun, not '{method}'")
     sp = None if split == "all" else split
     settings = {"checkpoint": str(checkpoint), "data": str(data), "split": split, "target": target, "batch": batch,
-                "rounds": rounds, "seed": seed, "quick": quick, "grippers": names, "all_scenes": all_scenes}
+                "rounds": rounds, "seed": seed, "quick": quick, "grippers": names, "all_scenes": all_scenes,
+                "steps": steps, "method": method, "guidance": guidance}
     with run_log("benchmark", settings) as log, Progress(TextColumn("{task.description}"), BarColumn(),
                                                           MofNCompleteColumn(), TimeElapsedColumn(), console=console) as bar:
         task = bar.add_task("benchmark (sample, collision check, lift test)", total=None)
@@ -158,7 +164,7 @@ def benchmark(
 
         report = run_benchmark(checkpoint, data, out, grippers=names, split=sp, scenes=scenes or None, target=target,
                                batch=batch, max_rounds=rounds, seed=seed, quick=quick, progress=progress,
-                               all_scenes=all_scenes)
+                               all_scenes=all_scenes, steps=steps, method=method, guidance=guidance)
         log.event("benchmark", "done", **{k: v for k, v in report.items() if k != "scenes"})
     from ._benchmark import markdown
 
