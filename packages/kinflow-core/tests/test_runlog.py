@@ -302,3 +302,23 @@ def test_concurrent_writers(tmp_path):
     for k in range(4):
         np.testing.assert_array_equal(np.sort(rec.metric(f"w{k}")[0]), np.arange(200))
     json.dumps(rec.config)
+
+
+def test_the_cli_compilation_cache_keeps_a_folder_named_for_jax(tmp_path, monkeypatch):
+    """`kinflow …` turns on JAX's persistent cache in the user's cache folder, unless the user (or a
+    test session) named one with JAX_COMPILATION_CACHE_DIR."""
+    import jax
+
+    from kinflow.core._jax_cache import enable_compilation_cache
+
+    before = jax.config.jax_compilation_cache_dir
+    try:
+        monkeypatch.setenv("JAX_COMPILATION_CACHE_DIR", str(tmp_path / "mine"))
+        assert enable_compilation_cache() == tmp_path / "mine"
+        assert jax.config.jax_compilation_cache_dir == before  # JAX reads the variable itself
+        monkeypatch.delenv("JAX_COMPILATION_CACHE_DIR")
+        monkeypatch.setenv("KINFLOW_CACHE", str(tmp_path / "kf"))
+        assert enable_compilation_cache() == tmp_path / "kf" / "jax"
+        assert jax.config.jax_compilation_cache_dir == str(tmp_path / "kf" / "jax")
+    finally:
+        jax.config.update("jax_compilation_cache_dir", before)

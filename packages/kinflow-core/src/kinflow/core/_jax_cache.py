@@ -12,9 +12,12 @@ def cache_dir() -> Path:
 
 
 def enable_compilation_cache() -> Path | None:
-    """Turn on JAX's persistent cache under ``cache_dir()/jax`` (no-op if it cannot be created)."""
+    """Turn on JAX's persistent cache under ``cache_dir()/jax`` (no-op if it cannot be created).
+    A cache folder the user named for JAX itself (``JAX_COMPILATION_CACHE_DIR``) is kept."""
     import jax
 
+    if os.environ.get("JAX_COMPILATION_CACHE_DIR"):
+        return Path(os.environ["JAX_COMPILATION_CACHE_DIR"])
     path = cache_dir() / "jax"
     try:
         path.mkdir(parents=True, exist_ok=True)
