@@ -156,8 +156,15 @@ def test_demo_first_judges_the_installed_models_on_fresh_scenes(demo_run):
     assert sh["rows"]["franka"]["paper"] == {"me": 97.9, "njd": 0.247, "se": 98.1}
     # fresh objects: a procedural library no training set of the shipped models is drawn from
     fresh = Dataset(sh["models"]["jaws-small"]["data"])
-    assert fresh.scene_ids("test") == sh["scenes"] and len(sh["scenes"]) == FRESH
+    assert fresh.scene_ids("test") == sh["scenes"] and FRESH <= len(sh["scenes"]) <= 3 * FRESH
     assert sh["object_seed"] >= 1000 and all(fresh.scene(sid).objects for sid in sh["scenes"])
+    # as the paper's test set, the judged scenes are those whose data unit holds a grasp for the gripper;
+    # the ones passed over before them are counted
+    held = {sid: fresh.manifest["yields"][f"{sid}/franka"]["held"] for sid in sh["scenes"]}
+    judged = sorted({GraspSet.load(p).scene_id for p in (report / "shipped" / "jaws-small" / "grasps").glob("franka-*.npz")})
+    assert judged and all(held[sid] > 0 for sid in judged), (held, judged)
+    before = [sid for sid in sh["scenes"] if sid < judged[-1]]
+    assert sh["rows"]["franka"]["ungraspable_skipped"] == sum(held[sid] == 0 for sid in before)
     md = (report / "README.md").read_text()
     assert "## The installed models on fresh scenes" in md and "| paper ME success % / NJD |" in md
     assert "| franka | jaws-small |" in md and "97.9 / 0.247 | 98.1 |" in md

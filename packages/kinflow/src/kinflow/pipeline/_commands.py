@@ -73,7 +73,7 @@ def demo(
     min_held: Optional[int] = typer.Option(None, "--min-held", min=1, help="held grasps each gripper needs before "
                                            "training; extra scenes are made until it has them (default 12; 64 with --device gpu)"),
     fresh_scenes: Optional[int] = typer.Option(None, "--fresh-scenes", min=0, help="fresh procedural scenes the "
-                                               "installed models are judged on first (default 3; 10 with --device gpu; 0 skips)"),
+                                               "installed models are judged on first, per gripper (default 5; 10 with --device gpu; 0 skips)"),
     fresh_target: Optional[int] = typer.Option(None, "--fresh-target", min=1, help="collision-free grasps lift-tested "
                                                "per fresh scene (default 25; 100, the paper's, with --device gpu)"),
     from_scratch: bool = typer.Option(False, "--from-scratch", help="train from random weights (default: fine-tune "
@@ -103,7 +103,7 @@ def demo(
     rep = run_demo(out, cfg, console)
     console.rule("kinflow demo: done")
     if rep["shipped"]["models"]:
-        console.print(f"installed models on {len(rep['shipped']['scenes'])} fresh scenes (paper protocol):", markup=False)
+        console.print(f"installed models on fresh scenes ({len(rep['shipped']['scenes'])} drawn; paper protocol):", markup=False)
         for g, row in rep["shipped"]["rows"].items():
             console.print(shipped_line(g, row), markup=False, highlight=False)
         console.print("the short pipeline, on its held-out scene:", markup=False)

@@ -31,7 +31,7 @@ MODES = ("plain", "guided")  # without / with collision-aware guidance
 # (the datagen and TrainConfig defaults, the reference network, the GPU judge (MuJoCo Warp, else MJX) with the reference protocol).
 DEVICE_DEFAULTS = {
     "cpu": dict(scenes=4, candidates=48, per_placement=0, points=2048, resolution=160, grasps_per_scene=32, samples=32,
-                max_steps=2000, model="small", quick_eval=True, min_held=12, fresh_scenes=3, fresh_target=25),
+                max_steps=2000, model="small", quick_eval=True, min_held=12, fresh_scenes=5, fresh_target=25),
     "gpu": dict(scenes=16, candidates=512, per_placement=64, points=8192, resolution=320, grasps_per_scene=128, samples=256,
                 max_steps=10_000, model="reference", quick_eval=False, min_held=64, fresh_scenes=10, fresh_target=100),
 }
@@ -62,7 +62,7 @@ class DemoConfig(BaseModel):
     max_extra_scenes: int = Field(64, ge=0, description="extra scenes a gripper short of min_held may get")
     topup_batch: int = Field(4, ge=1, description="extra scenes made at a time")
     topup_objects: tuple[int, int] = Field((1, 3), description="objects per extra scene (low, high)")
-    fresh_scenes: int = Field(3, ge=0, description="fresh scenes the installed models are judged on first (0: skip)")
+    fresh_scenes: int = Field(5, ge=0, description="fresh scenes the installed models are judged on first, per gripper (0: skip)")
     fresh_target: int = Field(25, ge=1, description="collision-free grasps lift-tested per fresh scene (paper: 100)")
     from_scratch: bool = Field(False, description="train from random weights, not from an installed model of the same "
                                                   "network")

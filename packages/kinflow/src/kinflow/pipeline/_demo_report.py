@@ -42,7 +42,7 @@ def render_shipped(report_dir: Path, shipped: dict) -> list[str]:
 
     names = []
     for g, row in shipped["rows"].items():
-        if row.get("model") is None:
+        if row.get("model") is None or not row.get("scenes"):
             continue
         info = shipped["models"][row["model"]]
         folder = report_dir / "shipped" / row["model"] / "grasps"
@@ -125,9 +125,12 @@ def shipped_line(g: str, row: dict) -> str:
     ref = f"  (paper: {paper['me']:.1f} %)" if paper else ""
     if row.get("model") is None:
         return f"{g:8s} no installed model knows it{ref}"
+    skipped = f" (+{row['ungraspable_skipped']} ungraspable)" if row.get("ungraspable_skipped") else ""
+    if not row.get("scenes"):
+        return f"{g:8s} model {row['model']:12s} no fresh scene holds a grasp of it in the data{skipped}{ref}"
     lo, hi = row["success_ci95"]
     return (f"{g:8s} model {row['model']:12s} success {_pct(row['success_rate']):>5s} % [{_pct(lo)}, {_pct(hi)}] "
-            f"over {row['scenes']} fresh scenes  NJD {_njd(row['njd'])}{ref}")
+            f"over {row['scenes']} fresh scenes{skipped}  NJD {_njd(row['njd'])}{ref}")
 
 
 def _shipped_lines(rep: dict) -> list[str]:
@@ -136,25 +139,33 @@ def _shipped_lines(rep: dict) -> list[str]:
         return ["No installed model knows these grippers (`pip install kinflow-models`), or `fresh_scenes` is 0.", ""]
     n, target = len(sh["scenes"]), rep["config"]["fresh_target"]
     lines = ["## The installed models on fresh scenes", "",
-             f"{n} procedural scenes of objects no shipped model was trained on (procedural seed "
+             f"{n} procedural scenes drawn of objects no shipped model was trained on (procedural seed "
              f"{sh['object_seed']}), judged with the reference protocol (`EvalConfig()`, "
              f"{rep['judge']['backend']} judge): grasps sampled with collision-aware guidance in rounds of 100 until "
              f"{target} per scene are collision-free (the paper: 100), those lift-tested. The interval is a "
-             "scene-level bootstrap. As the paper's test set holds objects with stable grasps, an object is "
-             f"placed only when some judged gripper holds at least {sh.get('graspable_min', 2)} of "
-             f"{sh.get('graspable_candidates', 32)} sampled grasps of it in the impulse test.", "",
-             "| gripper | model | success % [95 % CI] | NJD | raw % | collisions before filtering % | held / lift-tested "
-             "| paper ME success % / NJD | paper SE success % |",
-             "|---|---|---|---:|---:|---:|---:|---:|---:|"]
+             "scene-level bootstrap. As the paper's test set (scenes of its dataset, objects with stable grasps), "
+             f"an object is placed only when some judged gripper holds at least {sh.get('graspable_min', 2)} of "
+             f"{sh.get('graspable_candidates', 32)} sampled grasps of it in the impulse test, and a gripper is "
+             "judged only on the scenes in which the data generator holds a grasp for it (its units: "
+             f"{sh.get('graspable_candidates', 32)} table-aware candidates per object, impulse test, the scene's "
+             "collision check, lift tests); the scenes it skips are counted (\"+N ungraspable\").", "",
+             "| gripper | model | scenes | success % [95 % CI] | NJD | raw % | collisions before filtering % | "
+             "held / lift-tested | paper ME success % / NJD | paper SE success % |",
+             "|---|---|---:|---|---:|---:|---:|---:|---:|---:|"]
     for g, r in sh["rows"].items():
         p = r.get("paper")
         paper = f"{p['me']:.1f} / {p['njd']:.3f} | {p['se']:.1f}" if p else "– | –"
         if r.get("model") is None:
-            lines.append(f"| {g} | none installed | – | – | – | – | – | {paper} |")
+            lines.append(f"| {g} | none installed | – | – | – | – | – | – | {paper} |")
+            continue
+        skipped = f" (+{r['ungraspable_skipped']} ungraspable)" if r.get("ungraspable_skipped") else ""
+        if not r.get("scenes"):
+            lines.append(f"| {g} | {r['model']} | 0{skipped} | – | – | – | – | – | {paper} |")
             continue
         lo, hi = r["success_ci95"]
-        lines.append(f"| {g} | {r['model']} | {_pct(r['success_rate'])} [{_pct(lo)}, {_pct(hi)}] | {_njd(r['njd'])} | "
-                     f"{_pct(r['raw_rate'])} | {_pct(r['collision_rate'])} | {r['held']} / {r['lift_tested']} | {paper} |")
+        lines.append(f"| {g} | {r['model']} | {r['scenes']}{skipped} | {_pct(r['success_rate'])} [{_pct(lo)}, {_pct(hi)}] | "
+                     f"{_njd(r['njd'])} | {_pct(r['raw_rate'])} | {_pct(r['collision_rate'])} | {r['held']} / "
+                     f"{r['lift_tested']} | {paper} |")
     lines += ["", "Paper: its Table I (ME: the multi-embodiment model; SE: single-embodiment models), 10 held-out "
               "scenes × 100 collision-free grasps. Per-model tables: "
               + ", ".join(f"[`{m['benchmark']}`]({m['benchmark']})" for m in sh["models"].values()) + ".", ""]

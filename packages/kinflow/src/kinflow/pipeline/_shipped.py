@@ -7,11 +7,17 @@ gets a row that says so. Each model is judged by :func:`run_benchmark` (the pape
 sample in rounds until ``target`` grasps per scene are collision-free, lift-test them) over every
 fresh scene.
 
-As the paper's test set (objects with stable grasps for some gripper), the fresh scenes hold only
-objects that some judged gripper can hold: objects of the fresh library, in a seeded order, get
-``GRASPABLE_CANDIDATES`` sampled grasps per gripper, impulse-tested as in data generation; an
-object is kept when at least ``GRASPABLE_MIN`` of them are stable for one gripper, until
-``FRESH_OBJECTS`` are kept. The scenes are drawn from those.
+As the paper's test set (scenes of its dataset, objects with stable grasps), the fresh scenes hold only
+objects that some judged gripper can hold, and a gripper is judged only on scenes in which the data
+pipeline holds a grasp for it. Objects of the fresh library, in a seeded order, get
+``GRASPABLE_CANDIDATES`` sampled grasps per gripper, impulse-tested as in data generation; an object
+is kept when at least ``GRASPABLE_MIN`` of them are stable for one gripper, until ``FRESH_OBJECTS``
+are kept. Scenes are drawn from those and made into a small dataset by the data generator itself
+(:func:`run_units`: ``GRASPABLE_CANDIDATES`` table-aware candidates per object and gripper, impulse
+test, the scene's collision check, lift tests until one is held). As ``kinflow benchmark`` on a
+dataset, a gripper skips the scenes whose unit holds no grasp (a box lying flat on its only side a
+jaw spans) and counts them; scenes are drawn, a batch at a time, until every judged gripper has
+``n`` it can be judged on, or ``FRESH_MAX_BATCHES`` batches were drawn.
 """
 
 from __future__ import annotations
@@ -37,6 +43,8 @@ FRESH_RESOLUTION = 200  # depth image size of the clouds (the shipped models' tr
 GRASPABLE_CANDIDATES = 32
 GRASPABLE_MIN = 2
 FRESH_OBJECTS = 10  # graspable objects the fresh scenes are drawn from
+FRESH_MAX_BATCHES = 3  # batches of n scenes drawn at most, until every judged gripper has n graspable ones
+FRESH_KEEP = 1  # held grasps a scene unit looks for (one makes the scene graspable for its gripper)
 
 
 def graspable(library, grippers: list[str], seed: int, base_dir, backend: str = "cpu") -> dict[str, dict[str, int]]:
@@ -53,20 +61,26 @@ def graspable(library, grippers: list[str], seed: int, base_dir, backend: str = 
 
 
 def fresh_scenes(root: Path, n: int, seed: int, n_points: int, grippers: list[str], log, backend: str = "cpu") -> Path:
-    """A scenes-only dataset of ``n`` fresh scenes (clouds of ``n_points``) of objects some gripper of
-    ``grippers`` can hold, in ``root``; reused when it is already there with the same settings."""
-    from kinflow.core import Layout, atomic_write_bytes, write_manifest
-    from kinflow.datagen import CloudConfig, DatagenWarning, bundle_objects, generate_scene, load_objects, \
-        scene_point_cloud, scene_seed
+    """A dataset of fresh scenes (clouds of ``n_points``) of objects some gripper of ``grippers`` can
+    hold, in ``root``, with a grasp unit per scene and gripper (its ``held`` says whether the scene
+    is graspable for it): at least ``n`` graspable ones per gripper unless ``FRESH_MAX_BATCHES``
+    batches of ``n`` ran out first; reused when it is already there with the same settings."""
+    from kinflow.core import Dataset, Layout, atomic_write_bytes, registry, write_manifest
+    from kinflow.datagen import CloudConfig, DatagenWarning, GraspDataConfig, bundle_objects, generate_scene, \
+        load_objects, run_units, scene_point_cloud, scene_seed
 
     settings = {"kind": "kinflow-demo-fresh", "scenes": n, "seed": seed, "points": n_points,
                 "object_seed": FRESH_OBJECT_SEED + seed, "resolution": FRESH_RESOLUTION, "grippers": sorted(grippers),
                 "graspable_candidates": GRASPABLE_CANDIDATES, "graspable_min": GRASPABLE_MIN,
-                "objects": FRESH_OBJECTS}
+                "objects": FRESH_OBJECTS, "filter": "scene-units", "max_batches": FRESH_MAX_BATCHES, "keep": FRESH_KEEP}
     lay = Layout(root)
     made = root / "datagen.json"
     if made.is_file() and json.loads(made.read_text()).get("settings") == settings and (root / "manifest.json").is_file():
         return root
+    if root.exists():  # made with other settings: its units would not be this run's
+        import shutil
+
+        shutil.rmtree(root)
     lay.scenes_dir.mkdir(parents=True, exist_ok=True)
     library = load_objects("procedural", seed=FRESH_OBJECT_SEED + seed)
     order = np.random.default_rng(FRESH_OBJECT_SEED + seed).permutation(len(library))
@@ -84,18 +98,40 @@ def fresh_scenes(root: Path, n: int, seed: int, n_points: int, grippers: list[st
                          f"impulse-stable grasps of {GRASPABLE_CANDIDATES} for {sorted(grippers)}")
     library = kept
     cloud_cfg = CloudConfig(width=FRESH_RESOLUTION, height=FRESH_RESOLUTION, n_points=n_points)
-    for i in range(n):
-        sid = f"fresh_{i:03d}"
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", DatagenWarning)
-            scene = generate_scene(library, scene_seed(FRESH_SCENE_SEED + seed, i), scene_id=sid, base_dir=lay.scenes_dir)
-        for w in caught:
-            log.event("warning", str(w.message), scene=sid)
-        scene.save(lay.scene(sid))
-        scene_point_cloud(scene, cloud_cfg, base_dir=lay.scenes_dir).save(lay.cloud(sid))
-    record = {"settings": settings, "graspable": stable, "kept": [o.id for o in kept]}
+    data_cfg = GraspDataConfig(seed=FRESH_OBJECT_SEED + seed, candidates_per_object=GRASPABLE_CANDIDATES,
+                               placement_candidates=0, keep_per_scene=FRESH_KEEP, backend=backend)
+    held: dict[str, list[str]] = {g: [] for g in grippers}
+    made_ids: list[str] = []
+    for b in range(FRESH_MAX_BATCHES):
+        scenes = []
+        for i in range(b * n, (b + 1) * n):
+            sid = f"fresh_{i:03d}"
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", DatagenWarning)
+                scene = generate_scene(library, scene_seed(FRESH_SCENE_SEED + seed, i), scene_id=sid,
+                                       base_dir=lay.scenes_dir)
+            for w in caught:
+                log.event("warning", str(w.message), scene=sid)
+            scene.save(lay.scene(sid))
+            scene_point_cloud(scene, cloud_cfg, base_dir=lay.scenes_dir).save(lay.cloud(sid))
+            scenes.append(scene)
+        todo = [g for g in grippers if len(held[g]) < n]
+
+        def unit(stage, name, g, y):
+            if stage == "scene" and y.get("held", 0) > 0:
+                held[g].append(name)
+
+        run_units(root, scenes, todo, data_cfg, base_dir=lay.scenes_dir, on_unit=unit)
+        made_ids += [s.id for s in scenes]
+        if all(len(held[g]) >= n for g in grippers):
+            break
+    log.event("fresh", "graspable fresh scenes per gripper: "
+              + ", ".join(f"{g} {len(held[g])} of {len(made_ids)}" for g in sorted(grippers)), held=held)
+    record = {"settings": settings, "graspable": stable, "kept": [o.id for o in kept], "scenes": made_ids,
+              "graspable_scenes": held}
     atomic_write_bytes(made, json.dumps(record, indent=1).encode())
-    write_manifest(root, config=settings, grippers={}, test_fraction=1.0)
+    write_manifest(root, config=settings, grippers={g: registry.get(g).version for g in grippers}, test_fraction=1.0)
+    Dataset(root)  # the folder reads back
     return root
 
 
@@ -132,20 +168,29 @@ def shipped_rows(out: Path, report_dir: Path, cfg, log, bar=None) -> dict:
     for name, gs in chosen.items():
         m = by_name[name]
         data = out / f"fresh-{points[name]}"
-        info["scenes"] = Dataset(data).scene_ids()
+        ds = Dataset(data)
+        info["scenes"] = ds.scene_ids()
         dest = report_dir / "shipped" / name
+        yields = ds.manifest["yields"]
+        judged_here = [g for g in gs if any(yields.get(f"{s}/{g}", {}).get("held", 0) > 0 for s in info["scenes"])]
+        for g in gs:
+            if g not in judged_here:  # no fresh scene holds a grasp of this gripper in the data
+                rows[g] = {"model": name, "paper": PAPER_TABLE_I.get(g), "scenes": 0,
+                           "ungraspable_skipped": len(info["scenes"])}
+        if not judged_here:
+            continue
 
         def progress(g, sid, row, total):
             if bar is not None:
                 bar(g, sid, row, total)
             log.event("shipped", f"{name} {g} {sid}: {row['held']} of {row['lift_tested']} held", model=name, **row)
 
-        rep = run_benchmark(m.path, data, dest, grippers=gs, split=None, target=cfg.fresh_target, batch=100,
-                            max_rounds=5, seed=cfg.seed, backend=cfg.backend, progress=progress, all_scenes=True,
-                            grasps_dir=dest / "grasps")
+        rep = run_benchmark(m.path, data, dest, grippers=judged_here, split=None, scenes=cfg.fresh_scenes,
+                            target=cfg.fresh_target, batch=100, max_rounds=5, seed=cfg.seed, backend=cfg.backend,
+                            progress=progress, grasps_dir=dest / "grasps")
         info["models"][name] = {"path": str(m.path), "distribution": m.distribution, "version": m.version,
                                 "train_step": rep["train_step"], "benchmark": f"shipped/{name}/benchmark.md",
                                 "data": str(data), "seconds": rep["seconds"]}
-        for g in gs:
+        for g in judged_here:
             rows[g] = {**rep["grippers"][g], "model": name, "paper": PAPER_TABLE_I.get(g)}
     return info
