@@ -57,7 +57,8 @@ def test_benchmark_cli_writes_the_table(trained, tmp_path):
     assert p.returncode == 2 and "no scenes in split 'test'" in p.stderr + p.stdout, p.stdout[-2000:] + p.stderr[-2000:]
     p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "benchmark", "--checkpoint", str(ckpt), "--data", str(toy),
                         "--split", "all", "-o", str(tmp_path / "bench"), "--quick", "--target", "4", "--batch", "8",
-                        "--rounds", "1", "--scenes", "2", "--steps", "4", "--method", "heun", "--guidance", "1.5"],
+                        "--rounds", "1", "--scenes", "2", "--steps", "4", "--method", "heun", "--guidance", "1.5",
+                        "--min-occupancy", "1"],
                        capture_output=True, text=True, env=env, timeout=600)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
     assert "| franka | 2 |" in p.stdout and (tmp_path / "bench" / "benchmark.md").is_file()
@@ -66,10 +67,13 @@ def test_benchmark_cli_writes_the_table(trained, tmp_path):
     r = rep["grippers"]["franka"]
     rows = [s for s in rep["scenes"] if s["gripper"] == "franka"]
     assert len(rows) == 2 == r["scenes"] and rep["protocol"] == "quick"
-    assert rep["sampler"] == {"steps": 4, "method": "heun", "guidance": 1.5} \
-        and "4 heun steps with guidance 1.5" in (tmp_path / "bench" / "benchmark.md").read_text()
-    for s in rows:  # one round of 8, the first 4 collision-free lift-tested
-        assert s["sampled"] == 8 and s["lift_tested"] == min(4, s["collision_free"]) and s["held"] <= s["lift_tested"]
+    md = (tmp_path / "bench" / "benchmark.md").read_text()
+    assert rep["sampler"] == {"steps": 4, "method": "heun", "guidance": 1.5, "min_occupancy": 1} \
+        and "4 heun steps with guidance 1.5; lift-tested only where at least 1 cloud points" in md
+    for s in rows:  # one round of 8, the first 4 collision-free ones with a point in their closing region lift-tested
+        assert s["sampled"] == 8 and s["lift_tested"] == min(4, s["collision_free"] - s["empty_closing"])
+        assert s["held"] <= s["lift_tested"]
+    assert r["empty_closing"] == sum(s["empty_closing"] for s in rows)
     assert r["lift_tested"] == sum(s["lift_tested"] for s in rows) and r["held"] == sum(s["held"] for s in rows)
     assert r["sampled"] == 16
     if r["lift_tested"]:
@@ -104,3 +108,59 @@ def test_scenes_without_a_grasp_in_the_data_are_left_out(trained, tmp_path):
     m["yields"]["scene_000001/franka"]["held"], m["yields"]["scene_000000/franka"]["held"] = 5, 0
     (data / "manifest.json").write_text(json.dumps(m))
     assert run_benchmark(ckpt, data, tmp_path / "b3", scenes=1, **kw)["grippers"]["franka"]["ungraspable_skipped"] == 1
+
+
+def test_min_occupancy_lift_tests_only_grasps_that_close_on_the_cloud(trained, tmp_path):
+    """With min_occupancy, a collision-free grasp is lift-tested only when its closing region holds
+    that many cloud points; the ones dropped are counted, and none is dropped with the filter off."""
+    from kinflow.core import Dataset, GraspSet
+    from kinflow.core.train import closing_occupancy
+    from kinflow.pipeline._benchmark import run_benchmark
+
+    toy, ckpt, _ = trained
+    ds = Dataset(toy)
+    kw = dict(split=None, quick=True, target=4, batch=8, max_rounds=1)
+    off = run_benchmark(ckpt, toy, tmp_path / "off", **kw)
+    assert off["sampler"]["min_occupancy"] == 0 and off["grippers"]["franka"]["empty_closing"] == 0
+    on = run_benchmark(ckpt, toy, tmp_path / "on", min_occupancy=1, grasps_dir=tmp_path / "g", **kw)
+    for s in on["scenes"]:
+        f = tmp_path / "g" / f"franka-{s['scene']}.npz"
+        if s["lift_tested"]:
+            gs = GraspSet.load(f)
+            table = ds.scene(s["scene"]).table
+            occ = closing_occupancy(gs, ds.cloud(s["scene"]).points, table_height=table.height if table else None)
+            assert (occ >= 1).all() and len(gs) == s["lift_tested"]
+    never = run_benchmark(ckpt, toy, tmp_path / "never", min_occupancy=10**6, **kw)
+    assert never["grippers"]["franka"]["lift_tested"] == 0
+    assert never["grippers"]["franka"]["empty_closing"] == sum(s["collision_free"] for s in never["scenes"])
+    with pytest.raises(ValueError, match="min_occupancy must be at least 0"):
+        run_benchmark(ckpt, toy, tmp_path / "bad", min_occupancy=-1, **kw)
+
+
+def test_sample_stores_each_grasps_occupancy_and_min_occupancy_drops_empty_ones(trained, tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    from kinflow.core import Dataset, GraspSet
+    from kinflow.core.train import closing_occupancy
+
+    toy, ckpt, _ = trained
+    scene = toy / "scenes" / "scene_000000.json"
+    env = {**os.environ, "KINFLOW_RUNS": str(tmp_path / "runs"), "COLUMNS": "200"}
+    base = [sys.executable, "-m", "kinflow.core.cli", "sample", "--checkpoint", str(ckpt), "--scene", str(scene),
+            "--gripper", "franka", "-n", "16", "--steps", "4"]
+    p = subprocess.run([*base, "-o", str(tmp_path / "all.npz")], capture_output=True, text=True, env=env, timeout=600)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    every = GraspSet.load(tmp_path / "all.npz")
+    ds = Dataset(toy)
+    table = ds.scene("scene_000000").table
+    occ = closing_occupancy(every, ds.cloud("scene_000000").points, table_height=table.height if table else None)
+    assert len(every) == 16 and list(every.extra["closing_occupancy"]) == list(occ)
+    need = max(1, int(np.median(occ)))
+    p = subprocess.run([*base, "--min-occupancy", str(need), "-o", str(tmp_path / "kept.npz")], capture_output=True,
+                       text=True, env=env, timeout=600)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    kept = GraspSet.load(tmp_path / "kept.npz")
+    assert len(kept) == int((occ >= need).sum()) and (kept.extra["closing_occupancy"] >= need).all()
+    assert f"{16 - len(kept)} of 16 dropped" in " ".join(p.stdout.split())

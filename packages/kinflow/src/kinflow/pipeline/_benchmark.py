@@ -20,43 +20,54 @@ import numpy as np
 from kinflow.core import GraspSet, atomic_write_bytes
 
 
+OCCUPIED = 3  # cloud points in the closing region that the table's "occupied" column counts a grasp from
+
+
 def _sample_scene(net, tcfg, gripper: str, scene, cloud, *, target: int, batch: int, max_rounds: int, seed: int,
-                  ecfg, backend: str, base_dir, guidance: bool = True, sampler: dict | None = None):
-    """Sampled grasps of one scene until ``target`` are collision-free: (all sampled, their
-    collision results, indices of the first ``target`` collision-free)."""
+                  ecfg, backend: str, base_dir, guidance: bool = True, sampler: dict | None = None,
+                  min_occupancy: int = 0):
+    """Sampled grasps of one scene until ``target`` are collision-free (and, with ``min_occupancy``,
+    hold that many cloud points in their closing region): (all sampled, their collision results,
+    indices of the first ``target`` that pass, how many collision-free ones the occupancy filter
+    dropped)."""
     import jax
 
-    from kinflow.core.train import assign_objects, make_sampler, to_grasp_set
+    from kinflow.core.train import assign_objects, closing_occupancy, make_sampler, to_grasp_set
     from kinflow.eval import collision_check
 
     sample = make_sampler(net, gripper, n=batch, flow=tcfg.flow, dummy=tcfg.dummy, collision_guidance=guidance,
                           table_height=scene.table.height if scene.table is not None else None, **(sampler or {}))
     pts = jax.numpy.asarray(cloud.points)
-    sets, cols = [], []
-    n_free = 0
+    sets, cols, passes = [], [], []
+    n_pass = 0
+    table = scene.table.height if scene.table is not None else None
     for r in range(max_rounds):
         state = sample(pts, jax.random.PRNGKey(seed * 1000 + r))
         gs = assign_objects(to_grasp_set(gripper, state, scene_id=scene.id), cloud.points, cloud.object_index,
                             [o.object.id for o in scene.objects])
         col = collision_check(scene, gripper, gs, ecfg, backend=backend, base_dir=base_dir)
+        ok = col.success
+        if min_occupancy:
+            ok = ok & (closing_occupancy(gs, cloud.points, table_height=table) >= min_occupancy)
         sets.append(gs)
         cols.append(col.success)
-        n_free += int(col.success.sum())
-        if n_free >= target:
+        passes.append(ok)
+        n_pass += int(ok.sum())
+        if n_pass >= target:
             break
     poses = np.concatenate([g.poses for g in sets])
     dofs = np.concatenate([g.dofs for g in sets])
     ids = [i for g in sets for i in g.object_ids]
-    ok = np.concatenate(cols)
+    ok, good = np.concatenate(cols), np.concatenate(passes)
     all_gs = GraspSet(gripper, poses, dofs, ids, gripper_version=sets[0].gripper_version, scene_id=scene.id)
-    return all_gs, ok, np.flatnonzero(ok)[:target]
+    return all_gs, ok, np.flatnonzero(good)[:target], int((ok & ~good).sum())
 
 
 def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, grippers: list[str] | None = None,
                   split: str = "test", scenes: int | None = None, target: int = 100, batch: int = 100,
                   max_rounds: int = 5, seed: int = 0, quick: bool = False, backend: str = "cpu",
                   progress=None, all_scenes: bool = False, grasps_dir: str | Path | None = None,
-                  steps: int = 20, method: str = "euler", guidance: float = 2.0) -> dict:
+                  steps: int = 20, method: str = "euler", guidance: float = 2.0, min_occupancy: int = 0) -> dict:
     """Evaluate ``checkpoint`` on the ``split`` scenes of dataset ``data``; writes
     ``benchmark.json`` and ``benchmark.md`` into ``out`` and returns the JSON's content.
 
@@ -66,9 +77,14 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
     for the gripper (a scenes-only folder) are all evaluated. With ``grasps_dir``, the lift-tested
     grasps of every scene are saved there (``{gripper}-{scene}.npz``, labels = held, the lift
     test's outcome in ``extra``). ``steps``, ``method``, ``guidance``: the sampler's integration steps,
-    method (euler or heun) and classifier-free guidance weight (1 = off), as ``kinflow sample``'s."""
+    method (euler or heun) and classifier-free guidance weight (1 = off), as ``kinflow sample``'s.
+    ``min_occupancy`` (0: off, the paper's protocol): a collision-free grasp is lift-tested only when
+    its closing region holds at least that many points of the scene's cloud
+    (:func:`kinflow.core.train.closing_occupancy`; the cloud alone decides, as on a robot), and the
+    collision-free grasps it drops are counted (``empty_closing``)."""
     from kinflow.core import Dataset, Layout, registry
     from kinflow.core.train import load_model
+    from kinflow.core.train import closing_occupancy
     from kinflow.eval import EvalConfig, lift_test, njd_of, success_rate
 
     out = Path(out)
@@ -85,7 +101,9 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
         raise ValueError(f"{data}: no scenes in split '{split}'")
     if method not in ("euler", "heun") or steps < 1:
         raise ValueError(f"sampler: method must be euler or heun and steps at least 1 (got {method!r}, {steps})")
-    sampler = {"steps": steps, "method": method, "guidance": guidance}
+    if min_occupancy < 0:
+        raise ValueError(f"min_occupancy must be at least 0 (got {min_occupancy})")
+    sampler = {"steps": steps, "method": method, "guidance": guidance, "min_occupancy": min_occupancy}
     ecfg = EvalConfig.quick() if quick else EvalConfig()
     rows, per_scene = {}, []
     t_all = time.perf_counter()
@@ -101,13 +119,17 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
         if not sids:
             raise ValueError(f"{data}: no {split} scene has a grasp for {g} in its data ({len(ungraspable)} left out "
                              "as ungraspable; --all-scenes evaluates them anyway)")
-        held_all, sampled, collided, tested, dofs_held = 0, 0, 0, 0, []
+        held_all, sampled, collided, tested, dofs_held, empty, occ_tested, occ_held = 0, 0, 0, 0, [], 0, 0, 0
         flags, groups, cflags, cgroups = [], [], [], []
         t0 = time.perf_counter()
         for k, sid in enumerate(sids):
             scene, cloud = ds.scene(sid), ds.cloud(sid)
-            gs, ok, pick = _sample_scene(net, tcfg, g, scene, cloud, target=target, batch=batch, max_rounds=max_rounds,
-                                         seed=seed + k, ecfg=ecfg, backend=backend, base_dir=base_dir, sampler=sampler)
+            gs, ok, pick, dropped = _sample_scene(net, tcfg, g, scene, cloud, target=target, batch=batch,
+                                                  max_rounds=max_rounds, seed=seed + k, ecfg=ecfg, backend=backend,
+                                                  base_dir=base_dir, sampler={k_: v for k_, v in sampler.items()
+                                                                              if k_ != "min_occupancy"},
+                                                  min_occupancy=min_occupancy)
+            empty += dropped
             sub = gs.subset(pick)
             lift = lift_test(scene, g, sub, ecfg, backend=backend, base_dir=base_dir) if len(sub) else None
             held = lift.success if lift is not None else np.zeros(0, bool)
@@ -120,13 +142,18 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
             collided += int((~ok).sum())
             tested += len(sub)
             held_all += int(held.sum())
+            if len(sub):  # the lift-tested grasps whose closing region holds OCCUPIED cloud points
+                table = scene.table.height if scene.table is not None else None
+                occ = closing_occupancy(sub, cloud.points, table_height=table) >= OCCUPIED
+                occ_tested += int(occ.sum())
+                occ_held += int((occ & held).sum())
             dofs_held.append(sub.dofs[held])
             flags.append(held)
             groups += [sid] * len(held)
             cflags.append(~ok)
             cgroups += [sid] * len(ok)
             per_scene.append({"gripper": g, "scene": sid, "sampled": len(gs), "collision_free": int(ok.sum()),
-                              "lift_tested": len(sub), "held": int(held.sum())})
+                              "empty_closing": dropped, "lift_tested": len(sub), "held": int(held.sum())})
             if progress:
                 progress(g, sid, per_scene[-1], len(names) * len(sids))
         # intervals by a scene-level (cluster) bootstrap: grasps of one scene are not independent
@@ -136,7 +163,8 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
         njd = float(njd_of(spec, d, np.ones(len(d), bool))) if len(d) >= 2 and spec.n_dofs else None
         rows[g] = {"scenes": len(sids), "ungraspable_skipped": len(ungraspable), "lift_tested": tested, "held": held_all, "success_rate": sr.rate,
                    "success_ci95": [sr.low, sr.high], "raw_rate": held_all / max(sampled, 1), "sampled": sampled,
-                   "collision_rate": cr.rate, "njd": njd if njd is None or np.isfinite(njd) else None,
+                   "collision_rate": cr.rate, "empty_closing": empty, "njd": njd if njd is None or np.isfinite(njd) else None,
+                   "occupied": {"min_points": OCCUPIED, "lift_tested": occ_tested, "held": occ_held},
                    "seconds": time.perf_counter() - t0}
     report = {"checkpoint": str(checkpoint), "data": str(data), "split": split, "protocol": "quick" if quick else "reference",
               "target_collision_free": target, "batch": batch, "max_rounds": max_rounds, "seed": seed, "sampler": sampler,
@@ -151,16 +179,27 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
 def markdown(report: dict) -> str:
     """The benchmark's table, as the paper's Table I plus the raw and collision rates."""
     smp = report.get("sampler") or {"steps": 20, "method": "euler", "guidance": 2.0}
+    occupancy = (f"; lift-tested only where at least {smp['min_occupancy']} cloud points lie in the closing region"
+                 if smp.get("min_occupancy") else "")
     lines = [f"Checkpoint `{report['checkpoint']}` on `{report['data']}` ({report['split']} split, "
              f"{report['protocol']} protocol, {report['backend']} judge, sampler {smp['steps']} {smp['method']} steps "
-             f"with guidance {smp['guidance']:g}, {report['machine']}, "
+             f"with guidance {smp['guidance']:g}{occupancy}, {report['machine']}, "
              f"{report['seconds'] / 60:.1f} min)", "",
-             "| gripper | scenes | success (95 % CI) | NJD | raw rate | collisions before filtering | lift-tested |",
-             "|---|---:|---|---:|---:|---:|---:|"]
+             "| gripper | scenes | success (95 % CI) | NJD | raw rate | collisions before filtering | lift-tested | "
+             f"held of those with ≥ {OCCUPIED} cloud points in the closing region |",
+             "|---|---:|---|---:|---:|---:|---:|---:|"]
     for g, r in report["grippers"].items():
         lo, hi = r["success_ci95"]
         njd = "–" if r["njd"] is None else f"{r['njd']:.3f}"
         skipped = f" (+{r['ungraspable_skipped']} ungraspable)" if r.get("ungraspable_skipped") else ""
         lines.append(f"| {g} | {r['scenes']}{skipped} | {100 * r['success_rate']:.1f} % ({100 * lo:.1f}–{100 * hi:.1f}) | {njd} | "
-                     f"{100 * r['raw_rate']:.1f} % | {100 * r['collision_rate']:.1f} % | {r['lift_tested']} |")
+                     f"{100 * r['raw_rate']:.1f} % | {100 * r['collision_rate']:.1f} % | {r['lift_tested']} | "
+                     f"{_occupied(r)} |")
     return "\n".join(lines) + "\n"
+
+
+def _occupied(row: dict) -> str:
+    o = row.get("occupied")
+    if not o or not o["lift_tested"]:
+        return "–"
+    return f"{o['held']} / {o['lift_tested']} ({100 * o['held'] / o['lift_tested']:.1f} %)"

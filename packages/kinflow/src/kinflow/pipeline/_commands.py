@@ -130,6 +130,8 @@ def benchmark(
     steps: int = typer.Option(20, "--steps", help="the sampler's integration steps"),
     method: str = typer.Option("euler", "--method", help="euler or heun"),
     guidance: float = typer.Option(2.0, "--guidance", help="classifier-free guidance weight on pose (1 = off)"),
+    min_occupancy: int = typer.Option(0, "--min-occupancy", min=0, help="lift-test only collision-free grasps whose "
+                                      "closing region holds at least this many cloud points (0: off, the paper's protocol)"),
     quick: bool = typer.Option(False, "--quick", help="short simulations (smoke runs; never in a results table)"),
     all_scenes: bool = typer.Option(False, "--all-scenes", help="also scenes whose data holds no grasp for the "
                                     "gripper (left out by default, as the paper's test set holds graspable objects only)"),
@@ -152,7 +154,7 @@ def benchmark(
     sp = None if split == "all" else split
     settings = {"checkpoint": str(checkpoint), "data": str(data), "split": split, "target": target, "batch": batch,
                 "rounds": rounds, "seed": seed, "quick": quick, "grippers": names, "all_scenes": all_scenes,
-                "steps": steps, "method": method, "guidance": guidance}
+                "steps": steps, "method": method, "guidance": guidance, "min_occupancy": min_occupancy}
     with run_log("benchmark", settings) as log, Progress(TextColumn("{task.description}"), BarColumn(),
                                                           MofNCompleteColumn(), TimeElapsedColumn(), console=console) as bar:
         task = bar.add_task("benchmark (sample, collision check, lift test)", total=None)
@@ -164,7 +166,8 @@ def benchmark(
 
         report = run_benchmark(checkpoint, data, out, grippers=names, split=sp, scenes=scenes or None, target=target,
                                batch=batch, max_rounds=rounds, seed=seed, quick=quick, progress=progress,
-                               all_scenes=all_scenes, steps=steps, method=method, guidance=guidance)
+                               all_scenes=all_scenes, steps=steps, method=method, guidance=guidance,
+                               min_occupancy=min_occupancy)
         log.event("benchmark", "done", **{k: v for k, v in report.items() if k != "scenes"})
     from ._benchmark import markdown
 

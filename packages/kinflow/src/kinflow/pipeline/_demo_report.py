@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ._benchmark import _occupied
+
 GUIDANCE = {"plain": "none", "guided": "collision-aware"}
 TRAIN_SCENE_RENDERS = 2  # training scenes drawn beside the held-out one
 GRASP_PANELS = 4  # held and failed grasps drawn per sampled set, each
@@ -150,24 +152,27 @@ def _shipped_lines(rep: dict) -> list[str]:
              f"{sh.get('graspable_candidates', 32)} table-aware candidates per object, impulse test, the scene's "
              "collision check, lift tests); the scenes it skips are counted (\"+N ungraspable\").", "",
              "| gripper | model | scenes | success % [95 % CI] | NJD | raw % | collisions before filtering % | "
-             "held / lift-tested | paper ME success % / NJD | paper SE success % |",
-             "|---|---|---:|---|---:|---:|---:|---:|---:|---:|"]
+             "held / lift-tested | of them, ≥ 3 cloud points in the closing region | paper ME success % / NJD | "
+             "paper SE success % |",
+             "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
     for g, r in sh["rows"].items():
         p = r.get("paper")
         paper = f"{p['me']:.1f} / {p['njd']:.3f} | {p['se']:.1f}" if p else "– | –"
         if r.get("model") is None:
-            lines.append(f"| {g} | none installed | – | – | – | – | – | – | {paper} |")
+            lines.append(f"| {g} | none installed | – | – | – | – | – | – | – | {paper} |")
             continue
         skipped = f" (+{r['ungraspable_skipped']} ungraspable)" if r.get("ungraspable_skipped") else ""
         if not r.get("scenes"):
-            lines.append(f"| {g} | {r['model']} | 0{skipped} | – | – | – | – | – | {paper} |")
+            lines.append(f"| {g} | {r['model']} | 0{skipped} | – | – | – | – | – | – | {paper} |")
             continue
         lo, hi = r["success_ci95"]
         lines.append(f"| {g} | {r['model']} | {r['scenes']}{skipped} | {_pct(r['success_rate'])} [{_pct(lo)}, {_pct(hi)}] | "
                      f"{_njd(r['njd'])} | {_pct(r['raw_rate'])} | {_pct(r['collision_rate'])} | {r['held']} / "
-                     f"{r['lift_tested']} | {paper} |")
+                     f"{r['lift_tested']} | {_occupied(r)} | {paper} |")
     lines += ["", "Paper: its Table I (ME: the multi-embodiment model; SE: single-embodiment models), 10 held-out "
-              "scenes × 100 collision-free grasps. Per-model tables: "
+              "scenes × 100 collision-free grasps. The closing-region column reads the same lift tests: the grasps "
+              "whose closing region (within 1 cm of the segments from each contact point to their centroid) holds at "
+              "least 3 cloud points, as `kinflow sample --min-occupancy 3` keeps. Per-model tables: "
               + ", ".join(f"[`{m['benchmark']}`]({m['benchmark']})" for m in sh["models"].values()) + ".", ""]
     return lines
 

@@ -183,15 +183,19 @@ def sample_cmd(
         "collision guidance keeps grasps above it"),
     seed: int = typer.Option(0),
     path: bool = typer.Option(False, "--path", help="store each grasp's flow trajectory (for kinflow view)"),
+    min_occupancy: int = typer.Option(0, "--min-occupancy", min=0, help="keep only grasps whose closing region "
+                                      "holds at least this many cloud points (each grasp's count is stored as "
+                                      "extra.closing_occupancy; 0 keeps every grasp)"),
 ) -> None:
     """Sample grasps for one gripper on a scene or a raw point cloud; write a GraspSet NPZ."""
     import jax
+    import numpy as np
 
     from .._registry import registry
     from ..cli import console, run_log
     from ..flow import time_grid
     from ._models import checkpoint_path, default_model
-    from ._sample import assign_objects, make_sampler, to_grasp_set
+    from ._sample import assign_objects, closing_occupancy, make_sampler, to_grasp_set
     from ._trainer import load_model
 
     registry.get(gripper)
@@ -216,7 +220,7 @@ def sample_cmd(
         table_z = SceneSpec.load(scene).table.height
     settings = {"checkpoint": str(checkpoint), "scene": str(scene), "gripper": gripper, "n": n, "steps": steps,
                 "method": method, "guidance": guidance, "collision_guidance": collision_guidance, "table_z": table_z,
-                "seed": seed}
+                "seed": seed, "min_occupancy": min_occupancy}
     with run_log("sample", settings) as log:
         sampler = make_sampler(net, gripper, n=n, flow=cfg.flow, steps=steps, method=method, guidance=guidance,
                                dummy=cfg.dummy, collision_guidance=collision_guidance, table_height=table_z,
@@ -226,7 +230,13 @@ def sample_cmd(
         gs = to_grasp_set(gripper, state, traj, scene_id=scene.stem, times=time_grid(steps, cfg.flow.t_max))
         if labels is not None:
             gs = assign_objects(gs, pts, *labels)
+        occ = closing_occupancy(gs, pts, table_height=table_z)
+        gs.extra["closing_occupancy"] = occ
+        if min_occupancy:
+            gs = gs.subset(np.flatnonzero(occ >= min_occupancy))
         gs.save(out)
         log.point_cloud("/scene/cloud", pts)
         log.event("artifact", f"wrote {out}", path=str(out), n=len(gs))
-    console.print(f"wrote {len(gs)} {gripper} grasps to {out}  (run log: {log.path})")
+    kept = f" ({n - len(gs)} of {n} dropped: fewer than {min_occupancy} cloud points in their closing region)" \
+        if min_occupancy else ""
+    console.print(f"wrote {len(gs)} {gripper} grasps to {out}{kept}  (run log: {log.path})")

@@ -132,3 +132,38 @@ def assign_objects(gs: GraspSet, points: np.ndarray, object_index: np.ndarray, o
     d = np.linalg.norm(centre[:, None, :] - P[None], axis=-1)
     ids = np.asarray(list(object_ids), dtype=str)[idx[np.argmin(d, axis=1)]]
     return GraspSet(gs.gripper, gs.poses, gs.dofs, ids, gs.labels, gs.scores, gs.gripper_version, gs.scene_id, gs.extra)
+
+
+def closing_occupancy(gs: GraspSet, points: np.ndarray, *, radius: float = 0.01,
+                      table_height: float | None = None, table_margin: float = 0.005) -> np.ndarray:
+    """Cloud points in each grasp's closing region: (N,) counts, from the cloud alone.
+
+    The region is every point within ``radius`` of a segment from one of the gripper's contact
+    points (``spec.contacts``, at the grasp's DoFs) to their centroid: for a parallel jaw the
+    cylinder between its pads, for a hand the space its fingertips close on. A grasp whose region
+    holds no object point closes on nothing (the lift test's ``no_contact_after_close``). With
+    ``table_height``, points less than ``table_margin`` above the table top are not counted. A
+    gripper without contact points gets zeros.
+    """
+    from .. import kinematics
+
+    spec = registry.get(gs.gripper)
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    if table_height is not None:
+        P = P[P[:, 2] > table_height + table_margin]
+    if not spec.contacts or len(gs) == 0 or len(P) == 0:
+        return np.zeros(len(gs), np.int32)
+    kin = kinematics(spec)
+    links = np.array([kin.link_index(c.link) for c in spec.contacts])
+    local = np.array([c.point for c in spec.contacts])
+    tips = np.asarray(kin.points(np.asarray(gs.dofs, np.float32), links, local), dtype=float)  # (N, C, 3) base frame
+    a = np.einsum("nij,ncj->nci", gs.poses[:, :3, :3], tips) + gs.poses[:, None, :3, 3]  # scene frame
+    b = a.mean(axis=1, keepdims=True)
+    out = np.zeros(len(gs), np.int32)
+    for i in range(len(gs)):  # (C, P) distances of every point to every contact → centroid segment
+        ab = b[i] - a[i]  # (C, 3)
+        rel = P[None] - a[i][:, None]  # (C, P, 3)
+        t = np.clip(np.einsum("cpk,ck->cp", rel, ab) / np.maximum(np.sum(ab * ab, -1), 1e-12)[:, None], 0.0, 1.0)
+        d = np.linalg.norm(rel - t[..., None] * ab[:, None], axis=-1)
+        out[i] = int((d.min(axis=0) < radius).sum())
+    return out
