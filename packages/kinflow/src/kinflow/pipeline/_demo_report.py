@@ -131,8 +131,11 @@ def shipped_line(g: str, row: dict) -> str:
     if not row.get("scenes"):
         return f"{g:8s} model {row['model']:12s} no fresh scene holds a grasp of it in the data{skipped}{ref}"
     lo, hi = row["success_ci95"]
+    occ = row.get("occupied") or {}
+    occupied = (f"  closing on ≥ {occ['min_points']} cloud points: {_pct(occ['held'] / occ['lift_tested'])} %"
+                if occ.get("lift_tested") else "")
     return (f"{g:8s} model {row['model']:12s} success {_pct(row['success_rate']):>5s} % [{_pct(lo)}, {_pct(hi)}] "
-            f"over {row['scenes']} fresh scenes{skipped}  NJD {_njd(row['njd'])}{ref}")
+            f"over {row['scenes']} fresh scenes{skipped}  NJD {_njd(row['njd'])}{occupied}{ref}")
 
 
 def _shipped_lines(rep: dict) -> list[str]:
