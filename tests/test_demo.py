@@ -69,6 +69,12 @@ def test_demo_writes_a_complete_report(demo_run):
     assert "from random weights" in (out / "report" / "README.md").read_text()
 
     # both grippers sampled and evaluated, plain and guided; the printed lines say the same
+    from kinflow.core import SceneSpec
+    from kinflow.core.train import closing_occupancy
+    from kinflow.datagen import PointCloud
+
+    heldout = SceneSpec.load(report / rep["heldout"]["scene"])
+    heldout_cloud = PointCloud.load(report / rep["heldout"]["cloud"])
     printed = {(m[0], m[1]): m for m in LINE.findall(stdout)}
     assert len(printed) == len(GRIPPERS) * len(MODES), stdout[-3000:]
     assert set(rep["results"]) == set(GRIPPERS) and set(rep["grasp_files"]) == set(GRIPPERS)
@@ -95,6 +101,11 @@ def test_demo_writes_a_complete_report(demo_run):
             assert gs.extra["path_poses"].shape == (N, 21, 4, 4) and gs.extra["path_dofs"].shape[:2] == (N, 21)
             np.testing.assert_allclose(gs.extra["path_times"][:, [0, -1]], np.tile([0.0, 0.99], (N, 1)))
             np.testing.assert_allclose(gs.extra["path_poses"][:, -1], gs.poses, atol=1e-6)
+            # the closing-region column: the collision-free grasps with >= 3 cloud points between the contacts
+            occ = closing_occupancy(gs, heldout_cloud.points, table_height=heldout.table.height) >= 3
+            free = np.asarray([c == 0 for c in gs.extra["outcome_collision"]])
+            assert e["occupied"] == {"min_points": 3, "lift_tested": int((occ & free).sum()),
+                                     "held": int((occ & free & (gs.labels == 1)).sum())}
     assert "report:" in stdout and str(report / "README.md") in stdout
 
     # pictures: held-out + two training scenes, the loss curve, grasps of every sampled set

@@ -256,12 +256,16 @@ def _njd(spec, dofs, held) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def _evaluate(sampled, scene, base_dir: Path, report_dir: Path, cfg: DemoConfig, log, console):
+def _evaluate(sampled, scene, cloud, base_dir: Path, report_dir: Path, cfg: DemoConfig, log, console):
     """Collision check and lift test of every sampled set; each is saved with its verdicts."""
     from kinflow.core import registry
+    from kinflow.core.train import closing_occupancy
     from kinflow.eval import collision_check, lift_test, success_rate
 
+    from ._benchmark import OCCUPIED
+
     ecfg = cfg.eval_config()
+    table = scene.table.height if scene.table is not None else None
     rows, results, files = {}, {}, {}
     total = 2 * sum(len(gs) for gs in sampled.values())
     with _bar(console, "grasps") as bar:
@@ -290,6 +294,9 @@ def _evaluate(sampled, scene, base_dir: Path, report_dir: Path, cfg: DemoConfig,
             e = {"n": len(gs), "held": int(held.sum()), "success_rate": sr.rate, "success_ci95": [sr.low, sr.high],
                  "collision_rate": cr.rate, "njd": _njd(spec, gs.dofs, held), "outcomes": lift.counts(),
                  "collision_outcomes": col.counts(), "seconds": time.perf_counter() - t0}
+            # the collision-free grasps whose closing region holds OCCUPIED cloud points (`--min-occupancy`)
+            occ = col.success & (closing_occupancy(gs, cloud.points, table_height=table) >= OCCUPIED)
+            e["occupied"] = {"min_points": OCCUPIED, "lift_tested": int(occ.sum()), "held": int((occ & held).sum())}
             rows.setdefault(g, {})[mode] = e
             results[(g, mode)] = (scored, lift)
             log.log_metrics(k, gripper=g, guidance=mode, **{key: e[key] for key in
@@ -341,7 +348,7 @@ def run_demo(out: Path, cfg: DemoConfig, console) -> dict:
             log.point_cloud("/heldout/cloud", cloud.points)
             sampled = _sample(result, scene, cloud, cfg, log, console)
         with _stage("eval", "demo 5/6: evaluation (kinflow-eval)", log, timings, console):
-            rows, results, files = _evaluate(sampled, scene, held_dir, work, cfg, log, console)
+            rows, results, files = _evaluate(sampled, scene, cloud, held_dir, work, cfg, log, console)
         with _stage("report", "demo 6/6: report", log, timings, console):
             images = {"shipped": shipped_images, **render_report(work, out, cfg, data, train_log, scene, cloud, held_dir,
                                                                   results)}

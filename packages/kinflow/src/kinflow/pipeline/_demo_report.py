@@ -195,13 +195,14 @@ def markdown(rep: dict) -> str:
              f"sampled {cfg['samples']} grasps per gripper on a "
              f"held-out scene ({', '.join(rep['heldout']['objects'])}), without and with collision-aware guidance "
              "(the same prior samples for both).", "", _judge(rep), "",
-             "| gripper | guidance | success % [95 % CI] | collision % | NJD | held / sampled |",
-             "|---|---|---|---:|---:|---:|"]
+             "| gripper | guidance | success % [95 % CI] | collision % | NJD | held / sampled | held of the "
+             "collision-free ones with ≥ 3 cloud points in the closing region |",
+             "|---|---|---|---:|---:|---:|---:|"]
     for g, r in rep["results"].items():
         for mode, e in r.items():
             ci = e["success_ci95"]
             lines.append(f"| {g} | {GUIDANCE[mode]} | {_pct(e['success_rate'])} [{_pct(ci[0])}, {_pct(ci[1])}] | "
-                         f"{_pct(e['collision_rate'])} | {_njd(e['njd'])} | {e['held']} / {e['n']} |")
+                         f"{_pct(e['collision_rate'])} | {_njd(e['njd'])} | {e['held']} / {e['n']} | {_occupied(e)} |")
     lines += ["", "NJD (normalised joint diversity) is taken over the held grasps; – where fewer than two were held.",
               "", f"## Dataset: {d['scenes']} scenes", "",
               f"{cfg['scenes']} scenes of 1–7 procedural objects, then extra scenes of "
