@@ -27,9 +27,9 @@ def _sample_scene(net, tcfg, gripper: str, scene, cloud, *, target: int, batch: 
                   ecfg, backend: str, base_dir, guidance: bool = True, sampler: dict | None = None,
                   min_occupancy: int = 0):
     """Sampled grasps of one scene until ``target`` are collision-free (and, with ``min_occupancy``,
-    hold that many cloud points in their closing region): (all sampled, their collision results,
-    indices of the first ``target`` that pass, how many collision-free ones the occupancy filter
-    dropped)."""
+    hold that many cloud points in their closing region): (all sampled, each with its
+    ``extra["closing_occupancy"]``, their collision results, indices of the first ``target`` that
+    pass, how many collision-free ones the occupancy filter dropped)."""
     import jax
 
     from kinflow.core.train import assign_objects, closing_occupancy, make_sampler, to_grasp_set
@@ -38,7 +38,7 @@ def _sample_scene(net, tcfg, gripper: str, scene, cloud, *, target: int, batch: 
     sample = make_sampler(net, gripper, n=batch, flow=tcfg.flow, dummy=tcfg.dummy, collision_guidance=guidance,
                           table_height=scene.table.height if scene.table is not None else None, **(sampler or {}))
     pts = jax.numpy.asarray(cloud.points)
-    sets, cols, passes = [], [], []
+    sets, cols, occs, passes = [], [], [], []
     n_pass = 0
     table = scene.table.height if scene.table is not None else None
     for r in range(max_rounds):
@@ -46,11 +46,11 @@ def _sample_scene(net, tcfg, gripper: str, scene, cloud, *, target: int, batch: 
         gs = assign_objects(to_grasp_set(gripper, state, scene_id=scene.id), cloud.points, cloud.object_index,
                             [o.object.id for o in scene.objects])
         col = collision_check(scene, gripper, gs, ecfg, backend=backend, base_dir=base_dir)
-        ok = col.success
-        if min_occupancy:
-            ok = ok & (closing_occupancy(gs, cloud.points, table_height=table) >= min_occupancy)
+        occ = closing_occupancy(gs, cloud.points, table_height=table)
+        ok = col.success & (occ >= min_occupancy)
         sets.append(gs)
         cols.append(col.success)
+        occs.append(occ)
         passes.append(ok)
         n_pass += int(ok.sum())
         if n_pass >= target:
@@ -59,7 +59,8 @@ def _sample_scene(net, tcfg, gripper: str, scene, cloud, *, target: int, batch: 
     dofs = np.concatenate([g.dofs for g in sets])
     ids = [i for g in sets for i in g.object_ids]
     ok, good = np.concatenate(cols), np.concatenate(passes)
-    all_gs = GraspSet(gripper, poses, dofs, ids, gripper_version=sets[0].gripper_version, scene_id=scene.id)
+    all_gs = GraspSet(gripper, poses, dofs, ids, gripper_version=sets[0].gripper_version, scene_id=scene.id,
+                      extra={"closing_occupancy": np.concatenate(occs)})
     return all_gs, ok, np.flatnonzero(good)[:target], int((ok & ~good).sum())
 
 
@@ -84,7 +85,6 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
     collision-free grasps it drops are counted (``empty_closing``)."""
     from kinflow.core import Dataset, Layout, registry
     from kinflow.core.train import load_model
-    from kinflow.core.train import closing_occupancy
     from kinflow.eval import EvalConfig, lift_test, njd_of, success_rate
 
     out = Path(out)
@@ -103,7 +103,8 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
         raise ValueError(f"sampler: method must be euler or heun and steps at least 1 (got {method!r}, {steps})")
     if min_occupancy < 0:
         raise ValueError(f"min_occupancy must be at least 0 (got {min_occupancy})")
-    sampler = {"steps": steps, "method": method, "guidance": guidance, "min_occupancy": min_occupancy}
+    flow = {"steps": steps, "method": method, "guidance": guidance}
+    sampler = {**flow, "min_occupancy": min_occupancy}
     ecfg = EvalConfig.quick() if quick else EvalConfig()
     rows, per_scene = {}, []
     t_all = time.perf_counter()
@@ -126,9 +127,7 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
             scene, cloud = ds.scene(sid), ds.cloud(sid)
             gs, ok, pick, dropped = _sample_scene(net, tcfg, g, scene, cloud, target=target, batch=batch,
                                                   max_rounds=max_rounds, seed=seed + k, ecfg=ecfg, backend=backend,
-                                                  base_dir=base_dir, sampler={k_: v for k_, v in sampler.items()
-                                                                              if k_ != "min_occupancy"},
-                                                  min_occupancy=min_occupancy)
+                                                  base_dir=base_dir, sampler=flow, min_occupancy=min_occupancy)
             empty += dropped
             sub = gs.subset(pick)
             lift = lift_test(scene, g, sub, ecfg, backend=backend, base_dir=base_dir) if len(sub) else None
@@ -142,11 +141,9 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
             collided += int((~ok).sum())
             tested += len(sub)
             held_all += int(held.sum())
-            if len(sub):  # the lift-tested grasps whose closing region holds OCCUPIED cloud points
-                table = scene.table.height if scene.table is not None else None
-                occ = closing_occupancy(sub, cloud.points, table_height=table) >= OCCUPIED
-                occ_tested += int(occ.sum())
-                occ_held += int((occ & held).sum())
+            occ = sub.extra["closing_occupancy"] >= OCCUPIED  # lift-tested and closing on OCCUPIED cloud points
+            occ_tested += int(occ.sum())
+            occ_held += int((occ & held).sum())
             dofs_held.append(sub.dofs[held])
             flags.append(held)
             groups += [sid] * len(held)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._benchmark import _occupied
+from ._benchmark import OCCUPIED, _occupied
 
 GUIDANCE = {"plain": "none", "guided": "collision-aware"}
 TRAIN_SCENE_RENDERS = 2  # training scenes drawn beside the held-out one
@@ -155,7 +155,7 @@ def _shipped_lines(rep: dict) -> list[str]:
              f"{sh.get('graspable_candidates', 32)} table-aware candidates per object, impulse test, the scene's "
              "collision check, lift tests); the scenes it skips are counted (\"+N ungraspable\").", "",
              "| gripper | model | scenes | success % [95 % CI] | NJD | raw % | collisions before filtering % | "
-             "held / lift-tested | of them, ≥ 3 cloud points in the closing region | paper ME success % / NJD | "
+             f"held / lift-tested | of them, ≥ {OCCUPIED} cloud points in the closing region | paper ME success % / NJD | "
              "paper SE success % |",
              "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
     for g, r in sh["rows"].items():
@@ -175,7 +175,7 @@ def _shipped_lines(rep: dict) -> list[str]:
     lines += ["", "Paper: its Table I (ME: the multi-embodiment model; SE: single-embodiment models), 10 held-out "
               "scenes × 100 collision-free grasps. The closing-region column reads the same lift tests: the grasps "
               "whose closing region (within 1 cm of the segments from each contact point to their centroid) holds at "
-              "least 3 cloud points, as `kinflow sample --min-occupancy 3` keeps. Per-model tables: "
+              f"least {OCCUPIED} cloud points, as `kinflow sample --min-occupancy {OCCUPIED}` keeps. Per-model tables: "
               + ", ".join(f"[`{m['benchmark']}`]({m['benchmark']})" for m in sh["models"].values()) + ".", ""]
     return lines
 
@@ -196,7 +196,7 @@ def markdown(rep: dict) -> str:
              f"held-out scene ({', '.join(rep['heldout']['objects'])}), without and with collision-aware guidance "
              "(the same prior samples for both).", "", _judge(rep), "",
              "| gripper | guidance | success % [95 % CI] | collision % | NJD | held / sampled | held of the "
-             "collision-free ones with ≥ 3 cloud points in the closing region |",
+             f"collision-free ones with ≥ {OCCUPIED} cloud points in the closing region |",
              "|---|---|---|---:|---:|---:|---:|"]
     for g, r in rep["results"].items():
         for mode, e in r.items():

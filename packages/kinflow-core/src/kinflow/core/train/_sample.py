@@ -110,23 +110,29 @@ def to_grasp_set(gripper: str, state: GraspState, path: GraspState | None = None
     return GraspSet(gripper, T, q, gripper_version=spec.version, scene_id=scene_id, extra=extra)
 
 
+def contact_points(gs: GraspSet) -> np.ndarray:
+    """(N, C, 3) scene-frame positions of the gripper's contact points (``spec.contacts``) at each
+    grasp's pose and DoFs; a gripper without contact points gets its base link's origin (C = 1)."""
+    from .. import kinematics
+
+    spec = registry.get(gs.gripper)
+    kin = kinematics(spec)
+    links = np.array([kin.link_index(c.link) for c in spec.contacts]) if spec.contacts else np.array([0])
+    local = np.array([c.point for c in spec.contacts]) if spec.contacts else np.zeros((1, 3))
+    tips = np.asarray(kin.points(np.asarray(gs.dofs, np.float32), links, local), dtype=float)  # (N, C, 3) base frame
+    return np.einsum("nij,ncj->nci", gs.poses[:, :3, :3], tips) + gs.poses[:, None, :3, 3]
+
+
 def assign_objects(gs: GraspSet, points: np.ndarray, object_index: np.ndarray, object_ids) -> GraspSet:
     """Name each grasp's target: the object of the cloud point nearest its fingertips' centroid.
 
     Args:
         points: (P, 3) scene cloud; object_index: (P,) index into ``object_ids`` (-1 = table).
     """
-    from .. import kinematics
-
-    spec = registry.get(gs.gripper)
     on_obj = np.asarray(object_index) >= 0
     if not on_obj.any() or len(gs) == 0:
         return gs
-    kin = kinematics(spec)
-    links = np.array([kin.link_index(c.link) for c in spec.contacts]) if spec.contacts else np.array([0])
-    local = np.array([c.point for c in spec.contacts]) if spec.contacts else np.zeros((1, 3))
-    tips = np.asarray(kin.points(np.asarray(gs.dofs, np.float32), links, local), dtype=float).mean(1)  # (N, 3) base frame
-    centre = np.einsum("nij,nj->ni", gs.poses[:, :3, :3], tips) + gs.poses[:, :3, 3]
+    centre = contact_points(gs).mean(1)  # (N, 3); a gripper without contact points: its base link's origin
     P = np.asarray(points)[on_obj]
     idx = np.asarray(object_index)[on_obj]
     d = np.linalg.norm(centre[:, None, :] - P[None], axis=-1)
@@ -145,19 +151,12 @@ def closing_occupancy(gs: GraspSet, points: np.ndarray, *, radius: float = 0.01,
     ``table_height``, points less than ``table_margin`` above the table top are not counted. A
     gripper without contact points gets zeros.
     """
-    from .. import kinematics
-
-    spec = registry.get(gs.gripper)
     P = np.asarray(points, dtype=float).reshape(-1, 3)
     if table_height is not None:
         P = P[P[:, 2] > table_height + table_margin]
-    if not spec.contacts or len(gs) == 0 or len(P) == 0:
+    if not registry.get(gs.gripper).contacts or len(gs) == 0 or len(P) == 0:
         return np.zeros(len(gs), np.int32)
-    kin = kinematics(spec)
-    links = np.array([kin.link_index(c.link) for c in spec.contacts])
-    local = np.array([c.point for c in spec.contacts])
-    tips = np.asarray(kin.points(np.asarray(gs.dofs, np.float32), links, local), dtype=float)  # (N, C, 3) base frame
-    a = np.einsum("nij,ncj->nci", gs.poses[:, :3, :3], tips) + gs.poses[:, None, :3, 3]  # scene frame
+    a = contact_points(gs)  # (N, C, 3) scene frame
     b = a.mean(axis=1, keepdims=True)
     out = np.zeros(len(gs), np.int32)
     for i in range(len(gs)):  # (C, P) distances of every point to every contact → centroid segment
