@@ -43,6 +43,7 @@ BY_TEST = {
     ("datagen",): ["packages/kinflow-datagen/tests/test_grasp_data.py::reference_dataset",
                    "packages/kinflow-datagen/tests/test_grasp_data.py::test_units_in_parallel_processes_give_the_same_dataset"],
     ("benchmark",): ["tests/test_benchmark.py::test_benchmark_cli_writes_the_table"],
+    ("data", "merge"): ["packages/kinflow-core/tests/test_dataset_merge.py::test_the_cli_merges_and_prints_the_yields"],
     ("models", "export"): ["tests/test_training.py::test_models_export_cli_writes_a_weights_only_file"],
     ("grippers", "check"): ["packages/kinflow-datagen/tests/test_check.py::test_cli_passes_a_builtin_and_fails_a_broken_file"],
     ("scenes", "generate"): ["packages/kinflow-datagen/tests/test_cli.py::test_generate_then_resume"],

@@ -241,6 +241,21 @@ def test_directory_target_picks_timestamped_name(tmp_path, monkeypatch):
     assert c.path.parent == tmp_path / "env_runs" and c.path.exists()
 
 
+def test_two_jobs_started_in_the_same_second_get_two_logs(tmp_path, monkeypatch):
+    """The name is claimed atomically: a job that checked a name just before another one took it
+    (two datagen runs started together) moves to the next name instead of writing over its log."""
+    import kinflow.core._runlog as runlog
+
+    monkeypatch.setattr(runlog.time, "strftime", lambda fmt: "20261222-120000")
+    a = RunLog.create(tmp_path, "datagen", {})
+    monkeypatch.setattr(runlog.Path, "exists", lambda self: False)  # the other job's check saw nothing yet
+    b = RunLog.create(tmp_path, "datagen", {})
+    monkeypatch.undo()
+    a.close(), b.close()
+    assert a.path.name == "datagen-20261222-120000.mcap" and b.path.name == "datagen-20261222-120000-1.mcap"
+    assert read_run(a.path).config == {} and read_run(b.path).config == {}
+
+
 @pytest.mark.parametrize("cut", ["header", "middle", "footer"])
 def test_truncated_file_gives_one_clear_error(tmp_path, cut):
     path = tmp_path / "run.mcap"

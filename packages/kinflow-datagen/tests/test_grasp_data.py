@@ -161,6 +161,22 @@ def test_resume_after_sigkill_gives_the_same_dataset(reference_dataset, tmp_path
     assert content(root) == content(reference_dataset)
 
 
+def test_a_smaller_scene_count_closes_the_folder_there(reference_dataset, tmp_path):
+    """`--scenes N` below what the folder has made writes a manifest of the first N scenes only (the
+    others' files stay for a later, larger count), e.g. to close a folder whose run was stopped."""
+    import shutil
+
+    root = tmp_path / "data"
+    shutil.copytree(reference_dataset, root)
+    kinflow("datagen", *[("1" if a == "2" and ARGS[i - 1] == "--scenes" else a) for i, a in enumerate(ARGS)],
+            "-o", str(root))
+    ds = Dataset(root)
+    assert ds.scene_ids() == ["scene_000000"] and list(ds.manifest["yields"]) == ["scene_000000/franka"]
+    assert (root / "grasps" / "scene_000001" / "franka.npz").is_file() and ds.verify() == []
+    kinflow("datagen", *ARGS, "-o", str(root))
+    assert content(root) == content(reference_dataset)
+
+
 def test_resume_redoes_damaged_files_and_removes_temporaries(reference_dataset, tmp_path):
     """A resumed run reads back what it finds: truncated unit and cloud files are made again, the
     temporaries of killed writers anywhere in the folder are removed; the result equals a clean run."""

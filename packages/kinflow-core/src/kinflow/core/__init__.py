@@ -4,7 +4,7 @@ Importing this package loads no network code; ``kinflow.core.model`` does.
 """
 
 from ._collision import CollisionModel, collision_model
-from ._dataset import CloudArrays, Dataset, DatasetError, Layout, load_cloud, split_of, write_manifest
+from ._dataset import CloudArrays, Dataset, DatasetError, Layout, load_cloud, merge_datasets, split_of, write_manifest
 from ._errors import GripperSpecError, KinflowError, PluginWarning, RegistryError
 from ._gripper_spec import (
     ActuatorSpec,
@@ -56,6 +56,7 @@ __all__ = [
     "Layout",
     "load_cloud",
     "split_of",
+    "merge_datasets",
     "write_manifest",
     "CollisionModel",
     "collision_model",

@@ -136,10 +136,15 @@ def remove_temporaries(root: str | Path) -> int:
     return n
 
 
-def write_manifest(root: str | Path, *, config: dict, grippers: dict[str, str], test_fraction: float) -> dict:
-    """Scan the folder's complete files, checksum them and write ``manifest.json`` (coordinator only)."""
+def write_manifest(root: str | Path, *, config: dict, grippers: dict[str, str], test_fraction: float,
+                   scenes: list[str] | None = None) -> dict:
+    """Scan the folder's complete files, checksum them and write ``manifest.json`` (coordinator only).
+
+    ``scenes``: the scene ids the dataset holds (default: every scene file of the folder); scenes
+    made for a larger count than the one asked for stay in the folder, outside the manifest."""
     lay = Layout(root)
-    scenes = sorted(p.stem for p in lay.scenes_dir.glob("*.json") if not p.name.startswith(("generate", ".")))
+    if scenes is None:
+        scenes = sorted(p.stem for p in lay.scenes_dir.glob("*.json") if not p.name.startswith(("generate", ".")))
     entries, sums, yields = [], {}, {}
     for sid in scenes:
         files = {"scene": lay.scene(sid)}
@@ -389,3 +394,57 @@ class Dataset:
             if on_disk != y:
                 problems.append(f"{self.layout.manifest}: field 'yields.{key}' differs from {self.root / rel}")
         return problems
+
+
+def merge_datasets(sources: list[str | Path], out: str | Path) -> dict:
+    """One dataset from several made on the same scenes for different grippers (e.g. one
+    ``kinflow datagen`` run per gripper, each with its own options): the union of their scenes and
+    grippers in a new folder ``out``. Every source is read as a dataset first; a scene that two
+    sources hold must be the same scene (same scene file and cloud, by checksum), the splits must
+    agree (same ``test_fraction``) and a gripper may come from one source only, or nothing is written.
+    The merged manifest's ``config`` lists each source's settings. Returns the manifest."""
+    out = Path(out)
+    if out.exists() and any(out.iterdir()):
+        raise DatasetError(f"{out}: the merged dataset's folder must be new or empty")
+    if len(sources) < 2:
+        raise DatasetError("merge needs at least two dataset folders")
+    dss = [Dataset(s) for s in sources]
+    fractions = {float(d.manifest["test_fraction"]) for d in dss}
+    if len(fractions) > 1:
+        each = ", ".join(f"{d.root}: {d.manifest['test_fraction']}" for d in dss)
+        raise DatasetError(f"{dss[1].layout.manifest}: field 'test_fraction' differs between the sources ({each}): "
+                           "their splits disagree")
+    owner: dict[str, Path] = {}
+    for d in dss:
+        for g in d.manifest["grippers"]:
+            if g in owner:
+                raise DatasetError(f"{d.layout.manifest}: field 'grippers': '{g}' is also in {owner[g]}; "
+                                   "merge datasets of different grippers")
+            owner[g] = d.root
+    files: dict[str, tuple[str, Path]] = {}  # rel -> (sha256, source root)
+    for d in dss:
+        for rel, digest in d.manifest["checksums"].items():
+            if rel == "datagen.json":  # each source's settings go into the merged manifest's config
+                continue
+            if rel == "scenes/generate.json" and rel in files:  # the scene settings; "n" is the last run's count
+                mine, theirs = (json.loads((r / rel).read_text()) for r in (d.root, files[rel][1]))
+                if {**mine, "n": 0} == {**theirs, "n": 0}:
+                    if mine.get("n", 0) > theirs.get("n", 0):
+                        files[rel] = (digest, d.root)
+                    continue
+            if rel in files and files[rel][0] != digest:
+                raise DatasetError(f"{d.root / rel}: differs from {files[rel][1] / rel}; the sources were not made on "
+                                   "the same scenes (same seed, object set, points and resolution)")
+            files.setdefault(rel, (digest, d.root))
+    lay = Layout(out)
+    for rel, (digest, root) in sorted(files.items()):  # the manifest comes last: until then the folder is no dataset
+        dst = lay.root / rel
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(dst, (root / rel).read_bytes())
+        if sha256_of(dst) != digest:
+            raise DatasetError(f"{root / rel}: does not match its source manifest's checksum (run kinflow data verify)")
+    ids = sorted({sid for d in dss for sid in d.scene_ids()})
+    config = {"merged": [{"from": str(d.root), "grippers": sorted(d.manifest["grippers"]),
+                          "config": d.manifest.get("config", {})} for d in dss]}
+    grippers = {g: v for d in dss for g, v in d.manifest["grippers"].items()}
+    return write_manifest(out, config=config, grippers=grippers, test_fraction=fractions.pop(), scenes=ids)

@@ -510,8 +510,15 @@ class RunLog:
             return cls(target, command, config)
         prefix = re.sub(r"[^A-Za-z0-9_.-]+", "-", command).strip("-") or "run"
         stem = f"{prefix}-{time.strftime('%Y%m%d-%H%M%S')}"
+        target.mkdir(parents=True, exist_ok=True)
         path, n = target / f"{stem}.mcap", 1
-        while path.exists() or path.with_name(path.name + PARTIAL_SUFFIX).exists():
+        while True:  # claim the name atomically: two jobs started in the same second get two logs
+            if not path.exists():
+                try:
+                    os.close(os.open(path.with_name(path.name + PARTIAL_SUFFIX), os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+                    break
+                except FileExistsError:
+                    pass
             path, n = target / f"{stem}-{n}.mcap", n + 1
         return cls(path, command, config)
 

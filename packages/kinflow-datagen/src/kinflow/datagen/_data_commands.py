@@ -209,7 +209,8 @@ def datagen(
         for n in sorted(set(counts.values()), reverse=True):  # grippers of one scene count share a call
             run_units(out, scene_list[:n], [g for g in names if counts[g] == n], cfg, base_dir=lay.scenes_dir,
                       on_unit=on_unit, map_fn=mapper)
-        manifest = write_manifest(out, config=settings, grippers=settings["grippers"], test_fraction=test_fraction)
+        manifest = write_manifest(out, config=settings, grippers=settings["grippers"], test_fraction=test_fraction,
+                                  scenes=[s.id for s in scene_list[: max(counts.values())]])
         info = Dataset(out).info()
         log.event("dataset", f"wrote {lay.manifest}", info=info)
     _print_info(info)
@@ -287,6 +288,23 @@ def info(folder: Path = typer.Argument(..., help="dataset folder")) -> None:
     from kinflow.core._dataset import Dataset
 
     _print_info(Dataset(folder).info())
+
+
+@data_app.command("merge")
+def merge(
+    folders: list[Path] = typer.Argument(..., help="dataset folders made on the same scenes, one per gripper (or gripper set)"),
+    out: Path = typer.Option(..., "-o", "--out", help="the merged dataset's folder (new or empty)"),
+) -> None:
+    """One dataset from several made on the same scenes for different grippers (train them together)."""
+    from kinflow.core import merge_datasets
+    from kinflow.core._dataset import Dataset
+
+    from kinflow.core.cli import console
+
+    m = merge_datasets(folders, out)
+    _print_info(Dataset(out).info())
+    console.print(f"[green]merged[/] {len(folders)} datasets: {len(m['scenes'])} scenes, grippers "
+                  f"{', '.join(sorted(m['grippers']))}, in {out}/")
 
 
 @data_app.command("verify")
