@@ -10,9 +10,9 @@ from __future__ import annotations
 from importlib.resources import files
 from pathlib import Path
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
-MODELS = ("jaws-small",)  # best first
+MODELS = ("jaws-small", "jaws-small-multi")  # best first: a gripper samples with the first that knows it
 
 
 def path(name: str = MODELS[0]) -> Path:

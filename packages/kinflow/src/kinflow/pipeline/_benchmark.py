@@ -178,7 +178,7 @@ def markdown(report: dict) -> str:
     smp = report.get("sampler") or {"steps": 20, "method": "euler", "guidance": 2.0}
     occupancy = (f"; lift-tested only where at least {smp['min_occupancy']} cloud points lie in the closing region"
                  if smp.get("min_occupancy") else "")
-    lines = [f"Checkpoint `{report['checkpoint']}` on `{report['data']}` ({report['split']} split, "
+    lines = [f"Checkpoint `{report['checkpoint']}` on `{report['data']}` ({'all scenes' if report['split'] is None else report['split'] + ' split'}, "
              f"{report['protocol']} protocol, {report['backend']} judge, sampler {smp['steps']} {smp['method']} steps "
              f"with guidance {smp['guidance']:g}{occupancy}, {report['machine']}, "
              f"{report['seconds'] / 60:.1f} min)", "",
