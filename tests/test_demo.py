@@ -110,7 +110,8 @@ def test_demo_writes_a_complete_report(demo_run):
 
     # pictures: held-out + two training scenes, the loss curve, grasps of every sampled set
     img = rep["images"]
-    assert img["shipped"] == [f"shipped-{g}-grasps.png" for g, r in rep["shipped"]["rows"].items() if r["model"]]
+    assert img["shipped"] == [f"shipped-{g}-grasps.png" for g, r in rep["shipped"]["rows"].items()
+                              if r["model"] and r.get("scenes")]
     assert img["scenes"] == ["scene-heldout.png", "scene-train-scene_000000.png", "scene-train-scene_000001.png"]
     assert img["training"] == ["loss.png"]
     assert img["grasps"] == [f"{g}-{m}-grasps.png" for g in GRIPPERS for m in MODES]
@@ -146,6 +147,7 @@ def test_demo_first_judges_the_installed_models_on_fresh_scenes(demo_run):
     report = out / "report"
     rep = json.loads((report / "report.json").read_text())
     sh = rep["shipped"]
+    img_names = rep["images"]["shipped"]
     models = installed_models()
     # every gripper with joints has a row: the first installed model that knows it, or none
     assert set(sh["rows"]) == {g for g in registry.names() if registry.get(g).n_dofs}
@@ -154,10 +156,18 @@ def test_demo_first_judges_the_installed_models_on_fresh_scenes(demo_run):
         assert row["model"] == first, g
         if first is None:
             continue
-        assert row["scenes"] == FRESH and 0 < row["lift_tested"] <= FRESH_TARGET and row["sampled"] >= row["lift_tested"]
+        # judged on the first FRESH scenes that hold a grasp of it in the data, fewer when the (at most
+        # three) batches of fresh scenes ran out first; the ones passed over are counted
+        fresh_yields = Dataset(sh["models"][first]["data"]).manifest["yields"]
+        graspable = [sid for sid in sh["scenes"] if fresh_yields.get(f"{sid}/{g}", {}).get("held", 0) > 0]
+        assert row["scenes"] == min(FRESH, len(graspable)), (g, row, graspable)
+        if not row["scenes"]:
+            assert row["ungraspable_skipped"] == len(sh["scenes"]) and f"shipped-{g}-grasps.png" not in img_names
+            continue
+        assert 0 < row["lift_tested"] <= FRESH_TARGET and row["sampled"] >= row["lift_tested"]
         assert row["success_rate"] == row["held"] / row["lift_tested"] and row["raw_rate"] == row["held"] / row["sampled"]
         grasps = sorted((report / "shipped" / first / "grasps").glob(f"{g}-*.npz"))
-        assert len(grasps) == FRESH
+        assert len(grasps) == row["scenes"]
         gs = GraspSet.load(grasps[0])
         assert len(gs) == row["lift_tested"] and int((gs.labels == 1).sum()) == row["held"]
         assert list(gs.labels) == [int(c == 0) for c in gs.extra["outcome_lift"]]
@@ -171,7 +181,7 @@ def test_demo_first_judges_the_installed_models_on_fresh_scenes(demo_run):
     assert sh["object_seed"] >= 1000 and all(fresh.scene(sid).objects for sid in sh["scenes"])
     # as the paper's test set, the judged scenes are those whose data unit holds a grasp for the gripper;
     # the ones passed over before them are counted
-    held = {sid: fresh.manifest["yields"][f"{sid}/franka"]["held"] for sid in sh["scenes"]}
+    held = {sid: fresh.manifest["yields"].get(f"{sid}/franka", {}).get("held", 0) for sid in sh["scenes"]}
     judged = sorted({GraspSet.load(p).scene_id for p in (report / "shipped" / "jaws-small" / "grasps").glob("franka-*.npz")})
     assert judged and all(held[sid] > 0 for sid in judged), (held, judged)
     before = [sid for sid in sh["scenes"] if sid < judged[-1]]
