@@ -158,12 +158,15 @@ def test_demo_first_judges_the_installed_models_on_fresh_scenes(demo_run):
             continue
         # judged on the first FRESH scenes that hold a grasp of it in the data, fewer when the (at most
         # three) batches of fresh scenes ran out first; the ones passed over are counted
+        if not row["scenes"]:  # none of the fresh scenes holds a grasp of it in the data
+            assert row["ungraspable_skipped"] == len(sh["scenes"]) and f"shipped-{g}-grasps.png" not in img_names
+            for info in sh["models"].values():  # the folder its model was judged on (or would have been)
+                y = Dataset(info["data"]).manifest["yields"]
+                assert not any(y.get(f"{sid}/{g}", {}).get("held", 0) for sid in sh["scenes"]), g
+            continue
         fresh_yields = Dataset(sh["models"][first]["data"]).manifest["yields"]
         graspable = [sid for sid in sh["scenes"] if fresh_yields.get(f"{sid}/{g}", {}).get("held", 0) > 0]
         assert row["scenes"] == min(FRESH, len(graspable)), (g, row, graspable)
-        if not row["scenes"]:
-            assert row["ungraspable_skipped"] == len(sh["scenes"]) and f"shipped-{g}-grasps.png" not in img_names
-            continue
         assert 0 < row["lift_tested"] <= FRESH_TARGET and row["sampled"] >= row["lift_tested"]
         assert row["success_rate"] == row["held"] / row["lift_tested"] and row["raw_rate"] == row["held"] / row["sampled"]
         grasps = sorted((report / "shipped" / first / "grasps").glob(f"{g}-*.npz"))
