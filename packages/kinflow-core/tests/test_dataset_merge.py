@@ -99,3 +99,12 @@ def test_scene_settings_may_differ_only_in_the_count_they_were_last_run_with(pai
     write_manifest(b, config=m["config"], grippers=m["grippers"], test_fraction=m["test_fraction"])
     with pytest.raises(DatasetError, match="generate.json.*same scenes"):
         merge_datasets([a, b], tmp_path / "ab2")
+
+
+def test_a_source_file_changed_since_its_manifest_is_refused(pair, tmp_path):
+    a, b = pair
+    damaged = next(b.glob("grasps/*/viperx.npz"))
+    damaged.write_bytes(damaged.read_bytes()[:-10])
+    with pytest.raises(DatasetError, match=r"viperx\.npz: does not match its source manifest"):
+        merge_datasets([a, b], tmp_path / "ab")
+    assert not (tmp_path / "ab" / "manifest.json").exists()

@@ -438,11 +438,12 @@ def merge_datasets(sources: list[str | Path], out: str | Path) -> dict:
             files.setdefault(rel, (digest, d.root))
     lay = Layout(out)
     for rel, (digest, root) in sorted(files.items()):  # the manifest comes last: until then the folder is no dataset
+        data = (root / rel).read_bytes()
+        if hashlib.sha256(data).hexdigest() != digest:  # checked before it is written anywhere
+            raise DatasetError(f"{root / rel}: does not match its source manifest's checksum (run kinflow data verify)")
         dst = lay.root / rel
         dst.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_bytes(dst, (root / rel).read_bytes())
-        if sha256_of(dst) != digest:
-            raise DatasetError(f"{root / rel}: does not match its source manifest's checksum (run kinflow data verify)")
+        atomic_write_bytes(dst, data)
     ids = sorted({sid for d in dss for sid in d.scene_ids()})
     config = {"merged": [{"from": str(d.root), "grippers": sorted(d.manifest["grippers"]),
                           "config": d.manifest.get("config", {})} for d in dss]}

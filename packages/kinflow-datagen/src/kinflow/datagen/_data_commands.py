@@ -296,9 +296,7 @@ def merge(
     out: Path = typer.Option(..., "-o", "--out", help="the merged dataset's folder (new or empty)"),
 ) -> None:
     """One dataset from several made on the same scenes for different grippers (train them together)."""
-    from kinflow.core import merge_datasets
-    from kinflow.core._dataset import Dataset
-
+    from kinflow.core import Dataset, merge_datasets
     from kinflow.core.cli import console
 
     m = merge_datasets(folders, out)
