@@ -101,6 +101,22 @@ def test_datagen_refuses_a_folder_of_other_settings_naming_the_field(cli, tmp_pa
         cli(*args, "--candidates", "8")
     with pytest.raises(KinflowError, match="no OBJ"):  # accepted: on to stage 1, which finds no objects again
         cli(*args, "--candidates", "8", "--per-placement", "0")
+    # table-facing seeds came later: a parallel jaw's folder is the same under any value and resumes ...
+    made = json.loads((out / "datagen.json").read_text())
+    del made["config"]["contact"]["seed_up_min"]
+    (out / "datagen.json").write_text(json.dumps(made))
+    with pytest.raises(KinflowError, match="no OBJ"):
+        cli(*args, "--candidates", "8", "--per-placement", "0")
+    # ... a hand's folder with placement grasps was made with seeds everywhere, and is not resumed as today's
+    hand = ["datagen", "--gripper", "allegro", "--scenes", "1", "--objects", str(none), "--per-placement", "8",
+            "-o", str(tmp_path / "hand")]
+    with pytest.raises(KinflowError, match="no OBJ"):
+        cli(*hand)
+    made = json.loads((tmp_path / "hand" / "datagen.json").read_text())
+    del made["config"]["contact"]["seed_up_min"]
+    (tmp_path / "hand" / "datagen.json").write_text(json.dumps(made))
+    with pytest.raises(KinflowError, match=r"other settings \(config.contact.seed_up_min -1.0 -> 0.8\)"):
+        cli(*hand)
 
 
 def test_a_bad_recipe_is_one_error_naming_the_file_and_the_field(cli, tmp_path):

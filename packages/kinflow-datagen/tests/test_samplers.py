@@ -223,3 +223,26 @@ def test_contact_matching_of_several_objects_in_one_call_is_each_objects_own():
         from kinflow.datagen._contact_matching import sample_contact_matching_many
 
         sample_contact_matching_many(spec, [(np.zeros((4, 3)), np.ones((4, 3)))] * 2, seeds=[0])
+
+
+def test_contact_seeds_face_up_from_the_table_when_it_is_known():
+    """A placement search knows where the table is: its seeds lie on the surface facing up from it
+    (a tilted up direction, in the object's frame), spread over that cap; without an up direction
+    the seeds are the farthest-point seeds of the whole surface, as before."""
+    from kinflow.datagen._contact_matching import _fps_np, seed_points
+
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.04)
+    p, n = surface_samples(sphere, 4000, np.random.default_rng(0))
+    up = np.array([0.0, 0.6, 0.8])
+    sd = seed_points(p, n, 32, np.random.default_rng(2), up=up, up_min=0.8)
+    assert len(sd) == 32 and len(set(sd.tolist())) == 32
+    assert np.all(n[sd] @ up >= 0.8)
+    cap = np.flatnonzero(n @ up >= 0.8)
+    assert len(cap) < 0.2 * len(p)  # a real restriction, and the seeds spread over it:
+    assert np.linalg.norm(p[sd] - p[sd].mean(0), axis=1).mean() > 0.5 * np.linalg.norm(p[cap] - p[cap].mean(0), axis=1).mean()
+    everywhere = seed_points(p, n, 32, np.random.default_rng(2))
+    assert np.array_equal(everywhere, _fps_np(p, 32, start=int(np.random.default_rng(2).integers(len(p)))))
+    assert (n[everywhere] @ up < 0).any()
+    # an up direction no normal faces falls back to the whole surface
+    flat = np.tile([0.0, 0.0, 1.0], (len(p), 1))
+    assert len(seed_points(p, flat, 8, np.random.default_rng(0), up=[0, 0, -1], up_min=0.8)) == 8

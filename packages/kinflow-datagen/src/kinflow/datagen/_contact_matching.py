@@ -61,6 +61,10 @@ class ContactMatchingConfig(BaseModel):
         0.002, ge=0, description="open each grasp's fingers towards the spec's open pose until every collision "
         "primitive is this far off the object (m); grasps still penetrating fully open are dropped")
     clearance_points: int = Field(4096, gt=0, description="object surface points for the clearance check")
+    seed_up_min: float = Field(0.8, ge=-1, le=1, description="where the table's up direction is known (a "
+                               "placement search): seeds only on surface points whose outward normal makes at "
+                               "least this cosine with it, so the palm does not start under the object "
+                               "(-1: everywhere)")
 
 
 def _fps_np(points: np.ndarray, k: int, start: int = 0) -> np.ndarray:
@@ -68,6 +72,18 @@ def _fps_np(points: np.ndarray, k: int, start: int = 0) -> np.ndarray:
     from ._fps import farthest_point_sampling_cpu
 
     return farthest_point_sampling_cpu(points, min(k, len(points)), start=start)
+
+
+def seed_points(points: np.ndarray, normals: np.ndarray, k: int, rng: np.random.Generator, *,
+                up=None, up_min: float = -1.0) -> np.ndarray:
+    """Indices of ``k`` farthest-point seeds on the surface samples (fewer if there are fewer
+    points); with ``up`` only among the points whose outward normal makes a cosine ≥ ``up_min``
+    with it (all points if none does)."""
+    pool = np.arange(len(points))
+    if up is not None and up_min > -1:
+        facing = np.flatnonzero(normals @ np.asarray(up, float) >= up_min)
+        pool = facing if len(facing) else pool
+    return pool[_fps_np(points[pool], k, start=int(rng.integers(len(pool))))]
 
 
 def _look_at(directions: np.ndarray, up_hint: np.ndarray) -> np.ndarray:
@@ -350,7 +366,7 @@ def sample_contact_matching(spec: GripperSpec, points: np.ndarray, normals: np.n
 
 
 def sample_contact_matching_many(spec: GripperSpec, clouds, cfg: ContactMatchingConfig = ContactMatchingConfig(), *,
-                                 seeds, pad_to: int | None = None) -> list[tuple]:
+                                 seeds, pad_to: int | None = None, ups=None) -> list[tuple]:
     """:func:`sample_contact_matching` for several objects in one optimiser call (objects × seeds
     under one vmap), each object with its own ``seed``; what each object gets does not depend on
     the others in the call (each seed's optimisation is independent), only on the call's shape.
@@ -360,6 +376,8 @@ def sample_contact_matching_many(spec: GripperSpec, clouds, cfg: ContactMatching
         seeds: one random seed per object.
         pad_to: run the optimiser on this many objects (repeating the last), so that calls with
             fewer objects reuse one compiled shape.
+        ups: per object the table's up direction in its frame, or None (anywhere on the object):
+            seeds lie on the points whose normal makes a cosine ≥ ``cfg.seed_up_min`` with it.
     Returns:
         per object, what :func:`sample_contact_matching` returns.
     """
@@ -371,10 +389,11 @@ def sample_contact_matching_many(spec: GripperSpec, clouds, cfg: ContactMatching
     ft = fingertips(spec)
     if ft.k == 0:
         raise ValueError(f"gripper '{spec.name}' has no contact candidates; contact matching needs them")
+    ups = [None] * len(clouds) if ups is None else list(ups)
     inputs = []
-    for (points, normals), seed in zip(clouds, seeds):
+    for (points, normals), seed, up in zip(clouds, seeds, ups):
         rng = np.random.default_rng(seed)
-        sd = _fps_np(points, cfg.seeds, start=int(rng.integers(len(points))))
+        sd = seed_points(points, normals, cfg.seeds, rng, up=up, up_min=cfg.seed_up_min)
         if len(sd) < cfg.seeds:  # keep the solver's static batch size
             sd = np.resize(sd, cfg.seeds)
         if cfg.targets == "projected":

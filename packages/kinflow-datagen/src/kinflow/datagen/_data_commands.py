@@ -163,6 +163,7 @@ def datagen(
 
         if isinstance(old.get("config"), dict):  # a folder made before a field existed was made as its value here
             old["config"] = {**ADDED_FIELDS, **old["config"]}
+            _added_contact_fields(old)
         settings_differ(path, {k: old.get(k) for k in settings}, settings)
     lay.root.mkdir(parents=True, exist_ok=True)
     from kinflow.core._dataset import remove_temporaries
@@ -237,6 +238,24 @@ def _print_info(info: dict) -> None:
 # GraspDataConfig fields added after datasets were made, with the value that reproduces those datasets
 # (a folder made before placement grasps extends with --per-placement 0)
 ADDED_FIELDS = {"placement_candidates": 0, "neighbour_clearance": 0.002}
+
+
+def _added_contact_fields(old: dict) -> None:
+    """``contact.seed_up_min`` (table-facing seeds of a placement search) came after datasets were
+    made: a folder whose grippers never ran a contact-matching placement search (parallel jaws, or
+    ``placement_candidates`` 0) is the same under any value and reads as today's default; one that
+    did was made with seeds everywhere (-1), so resuming it with today's default is refused."""
+    from kinflow.core import registry
+
+    from ._contact_matching import ContactMatchingConfig
+    from ._gripper_frame import is_parallel_jaw
+
+    contact = old["config"].get("contact")
+    if not isinstance(contact, dict) or "seed_up_min" in contact:
+        return
+    hands = [g for g in old.get("grippers") or {} if g in registry.names() and not is_parallel_jaw(registry.get(g))]
+    searched = bool(old["config"].get("placement_candidates")) and bool(hands)
+    contact["seed_up_min"] = -1.0 if searched else ContactMatchingConfig.model_fields["seed_up_min"].default
 
 
 # the judge stage whose reasons explain each yield step, and the step's survivors

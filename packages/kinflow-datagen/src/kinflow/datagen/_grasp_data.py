@@ -91,10 +91,11 @@ def sample_candidates(spec: GripperSpec, obj: ObjectSpec, cfg: GraspDataConfig, 
 
 def sample_candidates_many(spec: GripperSpec, objs: list[ObjectSpec], cfg: GraspDataConfig, *, seeds: list[int],
                            base_dir: str | Path | None = None, n: int | None = None,
-                           pad_to: int | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
+                           pad_to: int | None = None, ups=None) -> list[tuple[np.ndarray, np.ndarray]]:
     """:func:`sample_candidates` for several objects, each with its own seed; a dexterous gripper's
     contact matching runs for all of them in one batched optimiser call (``pad_to`` objects, see
-    :func:`sample_contact_matching_many`)."""
+    :func:`sample_contact_matching_many`; ``ups``: per object the table's up direction in its
+    frame, or None)."""
     n = n or cfg.candidates_per_object
     if spec.n_dofs == 0:
         return [(np.zeros((0, 4, 4)), np.zeros((0, 0))) for _ in objs]
@@ -106,7 +107,7 @@ def sample_candidates_many(spec: GripperSpec, objs: list[ObjectSpec], cfg: Grasp
     else:
         clouds = [surface_samples(mesh, cfg.surface_points, rng) for mesh, rng in zip(meshes, rngs)]
         contact = cfg.contact.model_copy(update={"seeds": max(1, min(cfg.contact.seeds, n))})
-        found = sample_contact_matching_many(spec, clouds, contact, seeds=seeds, pad_to=pad_to)
+        found = sample_contact_matching_many(spec, clouds, contact, seeds=seeds, pad_to=pad_to, ups=ups)
         out = []
         for (p, _), (T, q, _, _), rng in zip(clouds, found, rngs):
             if cfg.contact.clearance > 0 and len(T):

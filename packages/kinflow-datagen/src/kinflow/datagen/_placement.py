@@ -79,7 +79,8 @@ def clear_of(spec, T, q, checks: list[tuple[np.ndarray, float]], need: int, rng)
 def placement_candidates(spec: GripperSpec, scene: SceneSpec, index: int, cfg, *, base_dir=None) -> tuple[GraspSet, dict]:
     """Up to ``cfg.placement_candidates`` grasps (object frame) for object ``index`` as it lies in
     ``scene``: sampled as its shared grasps are (antipodal for a parallel jaw, contact matching
-    otherwise), kept if the pre-grasp clears this scene's table and stays
+    otherwise, its seeds on the surface that faces up from this table:
+    ``ContactMatchingConfig.seed_up_min``), kept if the pre-grasp clears this scene's table and stays
     ``cfg.neighbour_clearance`` off the other objects' surfaces (a parallel jaw: and off its own
     object's), each with room for the collision check's ±``collision_shift`` shifts (kinematic
     checks only).
@@ -94,10 +95,11 @@ def placement_candidates(spec: GripperSpec, scene: SceneSpec, index: int, cfg, *
     seed = placement_seed(cfg.seed, scene.id, index, obj.id, spec.name)
     rng = np.random.default_rng(seed)
     n = cfg.placement_candidates
+    P = table_pose(scene, index)
     if is_parallel_jaw(spec):
         T, q = sample_antipodal(spec, visual_mesh(obj, base_dir), cfg.antipodal, seed=seed)
-    else:
-        T, q = sample_candidates_many(spec, [obj], cfg, seeds=[seed], base_dir=base_dir,
+    else:  # seeds where the hand can come from: the table's up direction in the object's frame is P's third row
+        T, q = sample_candidates_many(spec, [obj], cfg, seeds=[seed], base_dir=base_dir, ups=[P[0, 2, :3]],
                                       n=n * cfg.table_oversample, pad_to=cfg.object_batch)[0]
     sampled = len(T)
     ecfg = _eval_config(cfg)
@@ -105,7 +107,6 @@ def placement_candidates(spec: GripperSpec, scene: SceneSpec, index: int, cfg, *
     if len(T):
         # the collision check also shifts the gripper by ±shift along its base axes: the lowest point
         # then drops by shift × the largest |z| component of those axes over the table
-        P = table_pose(scene, index)
         drop = shift * np.abs(np.einsum("j,njk->nk", P[0, 2, :3], T[:, :3, :3])).max(axis=1)
         clear = table_clearance(spec, T, q, P, cfg) - drop >= -tol
     else:
