@@ -68,7 +68,8 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
                   split: str = "test", scenes: int | None = None, target: int = 100, batch: int = 100,
                   max_rounds: int = 5, seed: int = 0, quick: bool = False, backend: str = "cpu",
                   progress=None, all_scenes: bool = False, grasps_dir: str | Path | None = None,
-                  steps: int = 20, method: str = "euler", guidance: float = 2.0, min_occupancy: int = 0) -> dict:
+                  steps: int = 20, method: str = "euler", guidance: float = 2.0, min_occupancy: int = 0,
+                  collision_guidance: bool = True) -> dict:
     """Evaluate ``checkpoint`` on the ``split`` scenes of dataset ``data``; writes
     ``benchmark.json`` and ``benchmark.md`` into ``out`` and returns the JSON's content.
 
@@ -82,7 +83,9 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
     ``min_occupancy`` (0: off, the paper's protocol): a collision-free grasp is lift-tested only when
     its closing region holds at least that many points of the scene's cloud
     (:func:`kinflow.core.train.closing_occupancy`; the cloud alone decides, as on a robot), and the
-    collision-free grasps it drops are counted (``empty_closing``)."""
+    collision-free grasps it drops are counted (``empty_closing``). ``collision_guidance`` (on by
+    default): the sampler's collision-aware guidance; off, the samples are only filtered by the
+    collision check, as the reference does."""
     from kinflow.core import Dataset, Layout, registry
     from kinflow.core.train import load_model
     from kinflow.eval import EvalConfig, lift_test, njd_of, success_rate
@@ -104,7 +107,7 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
     if min_occupancy < 0:
         raise ValueError(f"min_occupancy must be at least 0 (got {min_occupancy})")
     flow = {"steps": steps, "method": method, "guidance": guidance}
-    sampler = {**flow, "min_occupancy": min_occupancy}
+    sampler = {**flow, "min_occupancy": min_occupancy, "collision_guidance": collision_guidance}
     ecfg = EvalConfig.quick() if quick else EvalConfig()
     rows, per_scene = {}, []
     t_all = time.perf_counter()
@@ -127,7 +130,8 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
             scene, cloud = ds.scene(sid), ds.cloud(sid)
             gs, ok, pick, dropped = _sample_scene(net, tcfg, g, scene, cloud, target=target, batch=batch,
                                                   max_rounds=max_rounds, seed=seed + k, ecfg=ecfg, backend=backend,
-                                                  base_dir=base_dir, sampler=flow, min_occupancy=min_occupancy)
+                                                  base_dir=base_dir, sampler=flow, min_occupancy=min_occupancy,
+                                                  guidance=collision_guidance)
             empty += dropped
             sub = gs.subset(pick)
             lift = lift_test(scene, g, sub, ecfg, backend=backend, base_dir=base_dir) if len(sub) else None
@@ -178,6 +182,8 @@ def markdown(report: dict) -> str:
     smp = report.get("sampler") or {"steps": 20, "method": "euler", "guidance": 2.0}
     occupancy = (f"; lift-tested only where at least {smp['min_occupancy']} cloud points lie in the closing region"
                  if smp.get("min_occupancy") else "")
+    if smp.get("collision_guidance") is False:
+        occupancy += "; no collision-aware guidance (the collision check alone filters)"
     lines = [f"Checkpoint `{report['checkpoint']}` on `{report['data']}` ({'all scenes' if report['split'] is None else report['split'] + ' split'}, "
              f"{report['protocol']} protocol, {report['backend']} judge, sampler {smp['steps']} {smp['method']} steps "
              f"with guidance {smp['guidance']:g}{occupancy}, {report['machine']}, "

@@ -132,6 +132,9 @@ def benchmark(
     guidance: float = typer.Option(2.0, "--guidance", help="classifier-free guidance weight on pose (1 = off)"),
     min_occupancy: int = typer.Option(0, "--min-occupancy", min=0, help="lift-test only collision-free grasps whose "
                                       "closing region holds at least this many cloud points (0: off, the paper's protocol)"),
+    collision_guidance: bool = typer.Option(True, "--collision-guidance/--no-collision-guidance",
+                                            help="the sampler's collision-aware guidance (off: the collision check "
+                                            "alone filters, as the reference)"),
     quick: bool = typer.Option(False, "--quick", help="short simulations (smoke runs; never in a results table)"),
     all_scenes: bool = typer.Option(False, "--all-scenes", help="also scenes whose data holds no grasp for the "
                                     "gripper (left out by default, as the paper's test set holds graspable objects only)"),
@@ -154,7 +157,8 @@ def benchmark(
     sp = None if split == "all" else split
     settings = {"checkpoint": str(checkpoint), "data": str(data), "split": split, "target": target, "batch": batch,
                 "rounds": rounds, "seed": seed, "quick": quick, "grippers": names, "all_scenes": all_scenes,
-                "steps": steps, "method": method, "guidance": guidance, "min_occupancy": min_occupancy}
+                "steps": steps, "method": method, "guidance": guidance, "min_occupancy": min_occupancy,
+                "collision_guidance": collision_guidance}
     with run_log("benchmark", settings) as log, Progress(TextColumn("{task.description}"), BarColumn(),
                                                           MofNCompleteColumn(), TimeElapsedColumn(), console=console) as bar:
         task = bar.add_task("benchmark (sample, collision check, lift test)", total=None)
@@ -167,7 +171,7 @@ def benchmark(
         report = run_benchmark(checkpoint, data, out, grippers=names, split=sp, scenes=scenes or None, target=target,
                                batch=batch, max_rounds=rounds, seed=seed, quick=quick, progress=progress,
                                all_scenes=all_scenes, steps=steps, method=method, guidance=guidance,
-                               min_occupancy=min_occupancy)
+                               min_occupancy=min_occupancy, collision_guidance=collision_guidance)
         log.event("benchmark", "done", **{k: v for k, v in report.items() if k != "scenes"})
     from ._benchmark import markdown
 
