@@ -80,15 +80,18 @@ def integrate(field: Field, x0: GraspState, *, steps: int = 20, method: Literal[
     return xf
 
 
-def collision_correction(cost: Callable[[GraspState], jnp.ndarray], *, start: float = 0.7, lr: float = 0.002,
-                         lr_rot: float = 0.02, lr_joint: float = 0.02, iters: int = 3,
+def collision_correction(cost: Callable[[GraspState], jnp.ndarray], *, start: float = 0.7, lr: float = 0.0005,
+                         lr_rot: float = 0.005, lr_joint: float = 0.02, iters: int = 3,
                          depth_below: Callable[[GraspState], jnp.ndarray] | None = None,
                          ) -> Callable[[GraspState, jnp.ndarray], GraspState]:
     """Normalised gradient steps on a differentiable penetration ``cost(state)`` once t ≥ ``start``.
 
     Each iteration moves a penetrating grasp by ``lr`` (m) against the position gradient, ``lr_rot``
     (rad) against the rotation gradient (a scene-frame rotation vector) and ``lr_joint`` against the
-    normalised-joint gradient; grasps with zero cost are left alone. ``depth_below(state)`` (m), if
+    normalised-joint gradient; grasps with zero cost are left alone. The defaults nudge (at most
+    ≈ 1 cm and 0.1 rad over the last 30 % of a 20-step flow): larger steps (2 mm, 0.02 rad) rescued
+    more samples from collision but carried many off the object, where they pass the collision
+    check and close on nothing. ``depth_below(state)`` (m), if
     given, is how far the grasp sinks below a support plane (the table top): after the gradient steps
     the grasp is lifted by exactly that along scene z — a projection, since a plane's penetration has
     a closed form. Works on one grasp; vmap outside.
