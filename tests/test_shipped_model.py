@@ -10,6 +10,10 @@ those are lift-tested with the reference protocol (``EvalConfig()``), as the pap
 Measured 2026-12-22 (2-core CPU), sampler seeds 0 and 1: jaws-small 0.2.0 holds 19 and 17 of 20 on
 the cylinder and 18 and 17 of 20 on the box; without the closing-region filter (the paper's
 protocol; measured 2026-12-20) 10 and 10 of 20 on the cylinder, 12 and 16 of 20 on the box.
+With the gentle collision-aware guidance (2026-12-22, evening): 18 and 18 of 20 on the cylinder,
+18 and 18 on the box (unfiltered 9 and 13, 11 and 13). jaws-small-multi, the better Franka model on
+held-out scenes, passes the box (18, 19 of 20) but finds only 12 and 9 collision-free grasps in
+256 samples on the cylinder, so it is not the Franka's default.
 """
 
 from __future__ import annotations
