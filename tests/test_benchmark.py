@@ -58,7 +58,7 @@ def test_benchmark_cli_writes_the_table(trained, tmp_path):
     p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "benchmark", "--checkpoint", str(ckpt), "--data", str(toy),
                         "--split", "all", "-o", str(tmp_path / "bench"), "--quick", "--target", "4", "--batch", "8",
                         "--rounds", "1", "--scenes", "2", "--steps", "4", "--method", "heun", "--guidance", "1.5",
-                        "--min-occupancy", "1", "--gripper", "franka", "--no-collision-guidance"],
+                        "--min-occupancy", "1", "--gripper", "franka", "--no-collision-guidance", "--no-contact-guidance"],
                        capture_output=True, text=True, env=env, timeout=600)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
     assert "| franka | 2 |" in p.stdout and (tmp_path / "bench" / "benchmark.md").is_file()
@@ -68,10 +68,10 @@ def test_benchmark_cli_writes_the_table(trained, tmp_path):
     rows = [s for s in rep["scenes"] if s["gripper"] == "franka"]
     assert len(rows) == 2 == r["scenes"] and rep["protocol"] == "quick"
     md = (tmp_path / "bench" / "benchmark.md").read_text()
-    assert rep["sampler"] == {"steps": 4, "method": "heun", "guidance": 1.5, "min_occupancy": 1,
-                              "collision_guidance": False} \
+    assert rep["sampler"] == {"steps": 4, "method": "heun", "guidance": 1.5, "contact_guidance": False,
+                              "min_occupancy": 1, "collision_guidance": False} \
         and "4 heun steps with guidance 1.5; lift-tested only where at least 1 cloud points" in md \
-        and "no collision-aware guidance (the collision check alone filters)" in md
+        and "no collision-aware guidance (the collision check alone filters); no contact guidance" in md
     for s in rows:  # one round of 8, the first 4 collision-free ones with a point in their closing region lift-tested
         assert s["sampled"] == 8 and s["lift_tested"] == min(4, s["collision_free"] - s["empty_closing"])
         assert s["held"] <= s["lift_tested"]
@@ -139,9 +139,10 @@ def test_min_occupancy_lift_tests_only_grasps_that_close_on_the_cloud(trained, t
         run_benchmark(ckpt, toy, tmp_path / "bad", min_occupancy=-1, **kw)
 
 
-def test_collision_guidance_can_be_turned_off(trained, tmp_path, monkeypatch):
+def test_collision_and_contact_guidance_can_be_turned_off(trained, tmp_path, monkeypatch):
     """The reference filters its samples by the collision check alone: collision_guidance=False
-    builds the sampler without collision-aware guidance (it is on by default), and the report says so."""
+    builds the sampler without collision-aware guidance, contact_guidance=False without contact
+    guidance (both are on by default), and the report says so."""
     import kinflow.core.train as T
     from kinflow.pipeline._benchmark import run_benchmark
 
@@ -149,15 +150,19 @@ def test_collision_guidance_can_be_turned_off(trained, tmp_path, monkeypatch):
     seen, make = [], T.make_sampler
 
     def recording(*a, **kw):
-        seen.append(kw["collision_guidance"])
+        seen.append((kw["collision_guidance"], kw["contact_guidance"]))
         return make(*a, **kw)
 
     monkeypatch.setattr(T, "make_sampler", recording)
     kw = dict(split=None, quick=True, target=2, batch=4, max_rounds=1, scenes=1)
     on = run_benchmark(ckpt, toy, tmp_path / "on", **kw)
     off = run_benchmark(ckpt, toy, tmp_path / "off", collision_guidance=False, **kw)
-    assert seen == [True, False]
+    bare = run_benchmark(ckpt, toy, tmp_path / "bare", collision_guidance=False, contact_guidance=False, **kw)
+    assert seen == [(True, True), (False, True), (False, False)]
     assert on["sampler"]["collision_guidance"] is True and off["sampler"]["collision_guidance"] is False
+    assert on["sampler"]["contact_guidance"] is True and bare["sampler"]["contact_guidance"] is False
+    assert "no contact guidance" in (tmp_path / "bare" / "benchmark.md").read_text()
+    assert "contact guidance" not in (tmp_path / "on" / "benchmark.md").read_text()
 
 
 def test_sample_stores_each_grasps_occupancy_and_min_occupancy_drops_empty_ones(trained, tmp_path):

@@ -2,18 +2,18 @@
 hold in the reference lift test.
 
 The scene is one object alone on the table, seen by the datagen's four-camera ring at the
-resolution of the model's training data; grasps are sampled with collision-aware guidance until
-``COLLISION_FREE`` pass the collision check and hold at least ``MIN_OCCUPANCY`` cloud points in their
-closing region (``kinflow sample --min-occupancy 3``: the cloud alone decides, no simulation), and
-those are lift-tested with the reference protocol (``EvalConfig()``), as the paper's evaluation does.
+resolution of the model's training data; grasps are sampled as ``kinflow sample`` does (collision-
+aware and contact guidance) until ``COLLISION_FREE`` pass the collision check, and those are
+lift-tested with the reference protocol (``EvalConfig()``), as the paper's evaluation does: no
+other filter.
 
-Measured 2026-12-22 (2-core CPU), sampler seeds 0 and 1: jaws-small 0.2.0 holds 19 and 17 of 20 on
-the cylinder and 18 and 17 of 20 on the box; without the closing-region filter (the paper's
-protocol; measured 2026-12-20) 10 and 10 of 20 on the cylinder, 12 and 16 of 20 on the box.
-With the gentle collision-aware guidance (2026-12-22, evening): 18 and 18 of 20 on the cylinder,
-18 and 18 on the box (unfiltered 9 and 13, 11 and 13). jaws-small-multi, the better Franka model on
-held-out scenes, passes the box (18, 19 of 20) but finds only 12 and 9 collision-free grasps in
-256 samples on the cylinder, so it is not the Franka's default.
+Measured 2026-12-23 (2-core CPU), sampler seeds 0 and 1, jaws-small 0.2.0: 19 and 20 of 20 held on
+the cylinder, 18 and 18 of 20 on the box. Without contact guidance (2026-12-22) the same sampling
+held 9 and 13 of 20 on the cylinder and 11 and 13 on the box, which is why this test used to
+lift-test only grasps with at least 3 cloud points in their closing region (``kinflow sample
+--min-occupancy 3``: 18 and 18 of 20 on both). jaws-small-multi, the better Franka model on held-out
+scenes, finds only 6 collision-free grasps in 256 samples on the cylinder (5 of them held), so it
+is not the Franka's default.
 """
 
 from __future__ import annotations
@@ -24,7 +24,6 @@ from kinflow.core import ObjectSpec, PlacedObject, Pose, PrimitiveGeom, SceneSpe
 
 COLLISION_FREE = 20
 BOUND = 0.8
-MIN_OCCUPANCY = 3  # as `kinflow sample --min-occupancy 3`: grasps that close on something
 SCENES = {  # (primitive, the object's centre height on the table)
     "cylinder": (PrimitiveGeom(kind="cylinder", size=(0.03, 0.05)), 0.05),
     "box": (PrimitiveGeom(kind="box", size=(0.025, 0.035, 0.04)), 0.04),
@@ -56,7 +55,7 @@ def test_the_shipped_model_holds_on_a_simple_scene(shipped, shape):
                                                  n_points=tcfg.model.n_points))
     ecfg = EvalConfig()
     gs, ok, pick, _ = _sample_scene(net, tcfg, "franka", scene, cloud, target=COLLISION_FREE, batch=64, max_rounds=4,
-                                    seed=0, ecfg=ecfg, backend="cpu", base_dir=None, min_occupancy=MIN_OCCUPANCY)
+                                    seed=0, ecfg=ecfg, backend="cpu", base_dir=None)
     assert len(pick) == COLLISION_FREE, f"{model.name}: {len(pick)} of {len(gs)} samples collision-free"
     res = lift_test(scene, "franka", gs.subset(pick), ecfg)
     rate = float(res.success.mean())

@@ -250,3 +250,37 @@ def test_sampler_program_does_not_hold_the_weights():
     # and the program does take the weights: a different architecture lowers differently
     other = FlowNet(FlowNetConfig.tiny(n_points=512).model_copy(update={"hidden": 32}), specs, key=jax.random.PRNGKey(0))
     assert make_sampler(other, "franka", n=8, steps=2).lower(pts, jax.random.PRNGKey(0)).as_text() != texts[0]
+
+
+def test_contact_guidance_fills_closing_regions_and_keeps_the_table_out():
+    """A flow that does not move (a network with every weight zero: samples stay at their prior
+    draws around the cloud's centre) closes on a 4 cm cube above a table sheet more often with contact
+    guidance than without, from the same draws, and only by moving positions; the table's points
+    never count, so on a cloud of table alone every sample stays where it was."""
+    import equinox as eqx
+
+    from kinflow.core import registry
+    from kinflow.core.model import FlowNet
+    from kinflow.core.train import closing_occupancy, make_sampler, to_grasp_set
+
+    rng = np.random.default_rng(0)
+    cube = rng.uniform(-0.02, 0.02, (384, 3)) + [0.0, 0.0, 0.02]
+    table = np.c_[rng.uniform(-0.15, 0.15, (128, 2)), np.zeros(128)]
+    pts = jax.numpy.asarray(np.r_[cube, table], np.float32)
+    net = FlowNet(FlowNetConfig.tiny(n_points=512), [registry.get("franka"), registry.get("dummy")], key=jax.random.PRNGKey(3))
+    still = jax.tree.map(lambda a: a * 0 if eqx.is_inexact_array(a) else a, net)
+
+    samplers = {c: make_sampler(still, "franka", n=32, steps=10, collision_guidance=False, table_height=0.0,
+                                contact_guidance=c, contact_lr=0.01) for c in (False, True)}  # reach 4 × 3 × 1 cm
+
+    def sampled(contact, cloud):
+        return to_grasp_set("franka", samplers[contact](cloud, jax.random.PRNGKey(0)))
+
+    plain, guided = sampled(False, pts), sampled(True, pts)
+    occ0, occ1 = (closing_occupancy(g, np.asarray(pts), table_height=0.0) >= 3 for g in (plain, guided))
+    print(f"closing on the cube: {occ0.mean():.0%} without contact guidance, {occ1.mean():.0%} with")
+    assert occ1.mean() >= occ0.mean() + 0.25
+    assert np.allclose(guided.poses[:, :3, :3], plain.poses[:, :3, :3], atol=1e-6)  # positions only
+    assert np.allclose(guided.dofs, plain.dofs)
+    flat = jax.numpy.asarray(np.r_[table, table, table, table], np.float32)
+    assert np.allclose(sampled(True, flat).poses, sampled(False, flat).poses, atol=1e-6)

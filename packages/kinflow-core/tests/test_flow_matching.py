@@ -173,3 +173,22 @@ def test_sampled_path_keeps_its_flow_times():
     assert np.array_equal(to_grasp_set("franka", xf, path).extra["path_times"], gs.extra["path_times"])  # the default
     with pytest.raises(ValueError, match="times has 21 values for a path of 6 steps"):
         to_grasp_set("franka", xf, path, times=time_grid(20))
+
+
+def test_contact_correction_moves_an_empty_grasp_to_the_object_and_leaves_a_full_one():
+    """Position steps of ``lr`` down the pull while ``empty``; nothing before ``start`` or once full."""
+    from kinflow.core.flow import contact_correction
+
+    target = jnp.array([0.05, 0.0, 0.0])
+
+    def pull(x):
+        return jnp.linalg.norm(x.p - target)
+
+    corr = contact_correction(pull, lambda x: pull(x) > 0.003, start=0.5, lr=0.002, iters=3)
+    x = GraspState(jnp.eye(3), jnp.array([0.04, 0.0, 0.0]), jnp.zeros(2))
+    y = corr(x, jnp.asarray(0.9))  # 1 cm away: three steps of 2 mm straight at the target
+    np.testing.assert_allclose(np.asarray(y.p), [0.046, 0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(np.asarray(y.R), np.eye(3)) and np.testing.assert_allclose(np.asarray(y.u), 0.0)
+    z = corr(y, jnp.asarray(0.9))  # 4 mm: one step to 2 mm, then it counts as full and stays
+    np.testing.assert_allclose(np.asarray(z.p), [0.048, 0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(np.asarray(corr(x, jnp.asarray(0.2)).p), np.asarray(x.p))  # before start

@@ -69,7 +69,7 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
                   max_rounds: int = 5, seed: int = 0, quick: bool = False, backend: str = "cpu",
                   progress=None, all_scenes: bool = False, grasps_dir: str | Path | None = None,
                   steps: int = 20, method: str = "euler", guidance: float = 2.0, min_occupancy: int = 0,
-                  collision_guidance: bool = True) -> dict:
+                  collision_guidance: bool = True, contact_guidance: bool = True) -> dict:
     """Evaluate ``checkpoint`` on the ``split`` scenes of dataset ``data``; writes
     ``benchmark.json`` and ``benchmark.md`` into ``out`` and returns the JSON's content.
 
@@ -85,7 +85,9 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
     (:func:`kinflow.core.train.closing_occupancy`; the cloud alone decides, as on a robot), and the
     collision-free grasps it drops are counted (``empty_closing``). ``collision_guidance`` (on by
     default): the sampler's collision-aware guidance; off, the samples are only filtered by the
-    collision check, as the reference does."""
+    collision check, as the reference does. ``contact_guidance`` (on by default; the reference has none): the sampler's
+    contact guidance (grasps that would close on nothing are moved towards the object, see
+    :func:`kinflow.core.train.make_sampler`); every collision-free grasp is still lift-tested."""
     from kinflow.core import Dataset, Layout, registry
     from kinflow.core.train import load_model
     from kinflow.eval import EvalConfig, lift_test, njd_of, success_rate
@@ -106,7 +108,7 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
         raise ValueError(f"sampler: method must be euler or heun and steps at least 1 (got {method!r}, {steps})")
     if min_occupancy < 0:
         raise ValueError(f"min_occupancy must be at least 0 (got {min_occupancy})")
-    flow = {"steps": steps, "method": method, "guidance": guidance}
+    flow = {"steps": steps, "method": method, "guidance": guidance, "contact_guidance": contact_guidance}
     sampler = {**flow, "min_occupancy": min_occupancy, "collision_guidance": collision_guidance}
     ecfg = EvalConfig.quick() if quick else EvalConfig()
     rows, per_scene = {}, []
@@ -184,6 +186,8 @@ def markdown(report: dict) -> str:
                  if smp.get("min_occupancy") else "")
     if smp.get("collision_guidance") is False:
         occupancy += "; no collision-aware guidance (the collision check alone filters)"
+    if not smp.get("contact_guidance", False):  # reports from before it existed had none
+        occupancy += "; no contact guidance"
     lines = [f"Checkpoint `{report['checkpoint']}` on `{report['data']}` ({'all scenes' if report['split'] is None else report['split'] + ' split'}, "
              f"{report['protocol']} protocol, {report['backend']} judge, sampler {smp['steps']} {smp['method']} steps "
              f"with guidance {smp['guidance']:g}{occupancy}, {report['machine']}, "

@@ -135,6 +135,10 @@ def benchmark(
     collision_guidance: bool = typer.Option(True, "--collision-guidance/--no-collision-guidance",
                                             help="the sampler's collision-aware guidance (off: the collision check "
                                             "alone filters, as the reference)"),
+    contact_guidance: bool = typer.Option(True, "--contact-guidance/--no-contact-guidance",
+                                          help="the sampler's contact guidance: grasps whose closing region holds "
+                                          "too few cloud points are moved towards the nearest object points "
+                                          "(off: as the reference, which has none)"),
     quick: bool = typer.Option(False, "--quick", help="short simulations (smoke runs; never in a results table)"),
     all_scenes: bool = typer.Option(False, "--all-scenes", help="also scenes whose data holds no grasp for the "
                                     "gripper (left out by default, as the paper's test set holds graspable objects only)"),
@@ -158,7 +162,7 @@ def benchmark(
     settings = {"checkpoint": str(checkpoint), "data": str(data), "split": split, "target": target, "batch": batch,
                 "rounds": rounds, "seed": seed, "quick": quick, "grippers": names, "all_scenes": all_scenes,
                 "steps": steps, "method": method, "guidance": guidance, "min_occupancy": min_occupancy,
-                "collision_guidance": collision_guidance}
+                "collision_guidance": collision_guidance, "contact_guidance": contact_guidance}
     with run_log("benchmark", settings) as log, Progress(TextColumn("{task.description}"), BarColumn(),
                                                           MofNCompleteColumn(), TimeElapsedColumn(), console=console) as bar:
         task = bar.add_task("benchmark (sample, collision check, lift test)", total=None)
@@ -171,7 +175,8 @@ def benchmark(
         report = run_benchmark(checkpoint, data, out, grippers=names, split=sp, scenes=scenes or None, target=target,
                                batch=batch, max_rounds=rounds, seed=seed, quick=quick, progress=progress,
                                all_scenes=all_scenes, steps=steps, method=method, guidance=guidance,
-                               min_occupancy=min_occupancy, collision_guidance=collision_guidance)
+                               min_occupancy=min_occupancy, collision_guidance=collision_guidance,
+                               contact_guidance=contact_guidance)
         log.event("benchmark", "done", **{k: v for k, v in report.items() if k != "scenes"})
     from ._benchmark import markdown
 

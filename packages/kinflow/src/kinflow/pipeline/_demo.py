@@ -234,7 +234,8 @@ def _sample(result, scene, cloud, cfg: DemoConfig, log, console) -> dict[tuple[s
             for mode in MODES:
                 t0 = time.perf_counter()
                 sampler = make_sampler(net, g, n=cfg.samples, flow=tcfg.flow, steps=SAMPLE_STEPS, dummy=tcfg.dummy,
-                                       collision_guidance=mode == "guided", table_height=scene.table.height,
+                                       collision_guidance=mode == "guided", contact_guidance=mode == "guided",
+                                       table_height=scene.table.height,
                                        return_path=True)
                 state, path = sampler(pts, jax.random.PRNGKey(cfg.seed))  # one prior draw for both modes
                 gs = to_grasp_set(g, state, path, scene_id=scene.id, times=times)

@@ -1,4 +1,4 @@
-"""Integrating the learned flow on SE(3) × [-1, 1]^D: Euler and Heun, guidance, collision guidance."""
+"""Integrating the learned flow on SE(3) × [-1, 1]^D: Euler and Heun, guidance, collision and contact guidance."""
 
 from __future__ import annotations
 
@@ -89,7 +89,7 @@ def collision_correction(cost: Callable[[GraspState], jnp.ndarray], *, start: fl
     Each iteration moves a penetrating grasp by ``lr`` (m) against the position gradient, ``lr_rot``
     (rad) against the rotation gradient (a scene-frame rotation vector) and ``lr_joint`` against the
     normalised-joint gradient; grasps with zero cost are left alone. The defaults nudge (at most
-    ≈ 1 cm and 0.1 rad over the last 30 % of a 20-step flow): larger steps (2 mm, 0.02 rad) rescued
+    ≈ 1 cm and 0.1 rad over the last 30 % of a 20-step flow: 7 steps × 3): larger steps (2 mm, 0.02 rad) rescued
     more samples from collision but carried many off the object, where they pass the collision
     check and close on nothing. ``depth_below(state)`` (m), if
     given, is how far the grasp sinks below a support plane (the table top): after the gradient steps
@@ -121,5 +121,34 @@ def collision_correction(cost: Callable[[GraspState], jnp.ndarray], *, start: fl
             lift = jax.nn.relu(depth_below(x))
             x = GraspState(x.R, x.p.at[2].add(lift), x.u)
         return x
+
+    return corr
+
+
+def contact_correction(pull: Callable[[GraspState], jnp.ndarray], empty: Callable[[GraspState], jnp.ndarray], *,
+                       start: float = 0.7, lr: float = 0.005, iters: int = 3,
+                       ) -> Callable[[GraspState, jnp.ndarray], GraspState]:
+    """Normalised position steps down ``pull(state)`` for grasps that would close on nothing.
+
+    ``empty(state)`` (a boolean) says that the grasp's closing region holds too little of the
+    object; ``pull(state)`` (m) is a differentiable distance from that region to the object's
+    nearest points. While ``empty`` and once t ≥ ``start``, each of ``iters`` iterations moves the
+    grasp by ``lr`` (m) against the gradient of ``pull`` with respect to its position; rotation and
+    joints are left to the flow, and grasps that close on something are left alone. With the
+    defaults an empty grasp may travel up to 10.5 cm over the last 30 % of a 20-step flow (7 steps
+    × 3 × 5 mm), though one that reaches the object stops there. Works on one grasp; vmap outside,
+    as :func:`collision_correction`.
+    """
+
+    def corr(x: GraspState, t):
+        return jax.lax.cond(t >= start, steps, lambda x: x, x)
+
+    def steps(x: GraspState):
+        def one(x, _):
+            g = jax.grad(lambda dp: pull(GraspState(x.R, x.p + dp, x.u)))(jnp.zeros_like(x.p))
+            on = jnp.asarray(empty(x), x.p.dtype)
+            return GraspState(x.R, x.p - on * lr * g / jnp.sqrt(jnp.sum(g * g) + 1e-20), x.u), None
+
+        return jax.lax.scan(one, x, None, length=iters)[0]
 
     return corr

@@ -178,6 +178,9 @@ def sample_cmd(
     method: str = typer.Option("euler", help="euler or heun"),
     guidance: float = typer.Option(2.0, help="classifier-free guidance weight on pose (1 = off)"),
     collision_guidance: bool = typer.Option(True, "--collision-guidance/--no-collision-guidance"),
+    contact_guidance: bool = typer.Option(True, "--contact-guidance/--no-contact-guidance",
+                                          help="move grasps whose closing region holds too few cloud points "
+                                          "towards the nearest object points (the table's points do not count)"),
     table_z: Optional[float] = typer.Option(
         None, "--table-z", help="z of the support plane in the cloud's frame (read from a scene JSON when omitted); "
         "collision guidance keeps grasps above it"),
@@ -220,11 +223,11 @@ def sample_cmd(
         table_z = SceneSpec.load(scene).table.height
     settings = {"checkpoint": str(checkpoint), "scene": str(scene), "gripper": gripper, "n": n, "steps": steps,
                 "method": method, "guidance": guidance, "collision_guidance": collision_guidance, "table_z": table_z,
-                "seed": seed, "min_occupancy": min_occupancy}
+                "seed": seed, "min_occupancy": min_occupancy, "contact_guidance": contact_guidance}
     with run_log("sample", settings) as log:
         sampler = make_sampler(net, gripper, n=n, flow=cfg.flow, steps=steps, method=method, guidance=guidance,
                                dummy=cfg.dummy, collision_guidance=collision_guidance, table_height=table_z,
-                               return_path=path)
+                               contact_guidance=contact_guidance, return_path=path)
         res = sampler(jax.numpy.asarray(pts), jax.random.PRNGKey(seed))
         state, traj = res if path else (res, None)
         gs = to_grasp_set(gripper, state, traj, scene_id=scene.stem, times=time_grid(steps, cfg.flow.t_max))

@@ -10,7 +10,8 @@ import numpy as np
 from .._collision import collision_model
 from .._registry import registry
 from .._scene import GraspSet
-from ..flow import FlowConfig, GraspState, collision_correction, guided, integrate, sample_prior, time_grid
+from ..flow import (FlowConfig, GraspState, collision_correction, contact_correction, guided, integrate, sample_prior,
+                    time_grid)
 
 
 def _field(net, feats, gripper: str, joints: bool):
@@ -29,7 +30,9 @@ def _field(net, feats, gripper: str, joints: bool):
 def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), steps: int = 20, method: str = "euler",
                  guidance: float = 2.0, guidance_until: float = 0.8, dummy: str | None = "dummy",
                  collision_guidance: bool = True, collision_start: float = 0.7, collision_points: int = 2048,
-                 table_height: float | None = None, table_margin: float = 0.003, return_path: bool = False):
+                 table_height: float | None = None, table_margin: float = 0.003, contact_guidance: bool = True,
+                 contact_min: int = 3, contact_radius: float = 0.01, contact_lr: float = 0.005,
+                 return_path: bool = False):
     """A jitted ``sample(points (P, 3), key) -> (GraspState, path or None)`` for one gripper.
 
     The network enters the compiled program as an argument, not as constants: two trained models
@@ -38,11 +41,27 @@ def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), 
     ``table_height`` (scene-frame z of the support plane, e.g. ``scene.table.height``): with
     collision guidance on, grasps are also kept ``table_margin`` above that plane (closed-form lift
     of the lowest collision primitive), which the point cloud's sheet of table points alone cannot
-    do for a hand that has passed through it."""
+    do for a hand that has passed through it.
+
+    ``contact_guidance``: from t = ``collision_start`` on, a grasp whose closing region (as
+    :func:`closing_occupancy`: within ``contact_radius`` of its contact points' segments to their
+    centroid) holds fewer than ``contact_min`` cloud points is moved ``contact_lr`` (m) per
+    iteration towards the nearest of them (:func:`kinflow.core.flow.contact_correction`), before
+    the collision guidance of the same step; with ``table_height`` the table's points do not count.
+    A gripper without contact points is sampled without it."""
     spec = registry.get(gripper)
     lo, hi = jnp.asarray(spec.lower, jnp.float32), jnp.asarray(spec.upper, jnp.float32)
     use_dummy = dummy is not None and dummy in net.grippers and guidance != 1.0
     cm = collision_model(spec)
+    if spec.contacts:
+        from .. import kinematics
+
+        kin = kinematics(spec)
+        cp_links = np.array([kin.link_index(c.link) for c in spec.contacts])
+        cp_local = np.array([c.point for c in spec.contacts], np.float32)
+
+        def cp_points(q):  # (C, 3) contact points in the base frame
+            return kin.points(q, cp_links, cp_local)
 
     def sample(net, points, key):
         feats = net.encode_scene(points)
@@ -71,6 +90,29 @@ def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), 
 
             one = collision_correction(cost, start=collision_start, depth_below=depth)
             correction = jax.vmap(one, in_axes=(0, None))
+        if contact_guidance and spec.contacts:
+            kc2 = jax.random.fold_in(kc, 1)
+            sub = points[jax.random.choice(kc2, points.shape[0], (min(collision_points, points.shape[0]),), replace=False)]
+            counted = (sub[:, 2] > table_height + OCCUPANCY_TABLE_MARGIN) if table_height is not None else jnp.ones(
+                sub.shape[0], bool)
+
+            def dist(x: GraspState):
+                q = lo + (x.u + 1.0) * 0.5 * (hi - lo)
+                a = x.R @ cp_points(q).T  # (3, C)
+                return jnp.where(counted, _closing_distances(a.T + x.p, sub), jnp.inf)
+
+            def pull(x: GraspState):
+                return -jnp.mean(jax.lax.top_k(-dist(x), contact_min)[0])
+
+            def empty(x: GraspState):
+                return jnp.sum(dist(x) < contact_radius) < contact_min
+
+            reach = jax.vmap(contact_correction(pull, empty, start=collision_start, lr=contact_lr), in_axes=(0, None))
+            if correction is None:
+                correction = reach
+            else:
+                avoid = correction
+                correction = lambda x, t: avoid(reach(x, t), t)  # noqa: E731 — reach the object, then clear it
         return integrate(field, x0, steps=steps, method=method, t_max=flow.t_max, correction=correction,
                          return_path=return_path)
 
@@ -140,8 +182,26 @@ def assign_objects(gs: GraspSet, points: np.ndarray, object_index: np.ndarray, o
     return GraspSet(gs.gripper, gs.poses, gs.dofs, ids, gs.labels, gs.scores, gs.gripper_version, gs.scene_id, gs.extra)
 
 
+OCCUPANCY_TABLE_MARGIN = 0.005  # m above the table top below which cloud points are the table's
+
+
+def _closing_distances(a, P):
+    """(M,) distance of each point of ``P`` (M, 3) to the nearest segment from a contact point
+    (rows of ``a``, (C, 3)) to the contacts' centroid: the closing region's distance field."""
+    ab = jnp.mean(a, axis=0) - a  # (C, 3)
+    rel = P[None] - a[:, None]  # (C, M, 3)
+    t = jnp.clip(jnp.einsum("cmk,ck->cm", rel, ab) / jnp.maximum(jnp.sum(ab * ab, -1), 1e-12)[:, None], 0.0, 1.0)
+    off = rel - t[..., None] * ab[:, None]
+    return jnp.min(jnp.sqrt(jnp.sum(off * off, axis=-1) + 1e-12), axis=0)  # smooth at 0, for gradients
+
+
+@jax.jit
+def _occupancy_counts(a, P, counted, radius):
+    return jax.vmap(lambda ai: jnp.sum((_closing_distances(ai, P) < radius) & counted))(a)
+
+
 def closing_occupancy(gs: GraspSet, points: np.ndarray, *, radius: float = 0.01,
-                      table_height: float | None = None, table_margin: float = 0.005) -> np.ndarray:
+                      table_height: float | None = None, table_margin: float = OCCUPANCY_TABLE_MARGIN) -> np.ndarray:
     """Cloud points in each grasp's closing region: (N,) counts, from the cloud alone.
 
     The region is every point within ``radius`` of a segment from one of the gripper's contact
@@ -151,18 +211,9 @@ def closing_occupancy(gs: GraspSet, points: np.ndarray, *, radius: float = 0.01,
     ``table_height``, points less than ``table_margin`` above the table top are not counted. A
     gripper without contact points gets zeros.
     """
-    P = np.asarray(points, dtype=float).reshape(-1, 3)
-    if table_height is not None:
-        P = P[P[:, 2] > table_height + table_margin]
-    if not registry.get(gs.gripper).contacts or len(gs) == 0 or len(P) == 0:
+    P = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    counted = P[:, 2] > table_height + table_margin if table_height is not None else np.ones(len(P), bool)
+    if not registry.get(gs.gripper).contacts or len(gs) == 0 or not counted.any():
         return np.zeros(len(gs), np.int32)
-    a = contact_points(gs)  # (N, C, 3) scene frame
-    b = a.mean(axis=1, keepdims=True)
-    out = np.zeros(len(gs), np.int32)
-    for i in range(len(gs)):  # (C, P) distances of every point to every contact → centroid segment
-        ab = b[i] - a[i]  # (C, 3)
-        rel = P[None] - a[i][:, None]  # (C, P, 3)
-        t = np.clip(np.einsum("cpk,ck->cp", rel, ab) / np.maximum(np.sum(ab * ab, -1), 1e-12)[:, None], 0.0, 1.0)
-        d = np.linalg.norm(rel - t[..., None] * ab[:, None], axis=-1)
-        out[i] = int((d.min(axis=0) < radius).sum())
-    return out
+    a = contact_points(gs).astype(np.float32)  # (N, C, 3) scene frame
+    return np.asarray(_occupancy_counts(a, P, counted, np.float32(radius)), np.int32)
