@@ -17,11 +17,11 @@ from kinflow_testing import run_cli
 from test_viewer import _frames_the_objects
 
 GRIPPERS = ("franka",)  # one gripper: each more compiles its own training graph and samplers (minutes on CI); several grippers in one model: test_training
-MODES = {"plain": "none", "guided": "collision-aware"}
+MODES = {"plain": "none", "guided": "collision-aware and contact"}
 N = 8  # --samples
 FRESH, FRESH_TARGET = 1, 6  # the installed models' fresh scenes and lift-tested grasps per scene
 MIN_HELD = 12  # the demo's default on the CPU
-LINE = re.compile(r"^(\w+)\s+(none|collision-aware) guidance\s+success\s+([\d.]+) % \[([\d.–]+), ([\d.–]+)\]"
+LINE = re.compile(r"^(\w+)\s+(none|collision-aware and contact) guidance\s+success\s+([\d.]+) % \[([\d.–]+), ([\d.–]+)\]"
                   r"\s+collision\s+([\d.]+) %\s+NJD (–|[\d.]+)$", re.M)
 
 

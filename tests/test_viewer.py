@@ -233,7 +233,7 @@ def test_demo_report(tmp_path, files, open_view):
     assert sorted(n for n in names if n.startswith("/grasps/")) == [f"/grasps/{i:05d}" for i in range(N)]
     assert {"/cloud", "/scene/table", "/scene/objects/000_box", "/scene/objects/001_ycb_can", "/flow/path"} <= names
     assert len(names) == N + 5 and v.handles["/cloud"].points.shape == (200, 3)
-    assert (v.n_grasps, v.n_steps) == (N, T) and "collision-aware guidance" in v.data.title
+    assert (v.n_grasps, v.n_steps) == (N, T) and "collision-aware and contact guidance" in v.data.title
     assert v.gui["colour_by"].value == "lift" and set(v.data.colourings) == {"labels", "lift", "collision"}
     assert [tuple(v.handles[f"/grasps/{i:05d}"].color) for i in range(N)] == [
         OUTCOME_COLOURS[Outcome(c).name] for c in DEMO_LIFT]

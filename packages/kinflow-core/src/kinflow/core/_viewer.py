@@ -214,7 +214,7 @@ def _load_report(folder: Path, grasps: Path | None, scene: Path | None, cloud: P
 
 
 DEMO_KIND = "kinflow-demo"
-GUIDANCE_NAMES = {"plain": "no guidance", "guided": "collision-aware guidance"}
+GUIDANCE_NAMES = {"plain": "no guidance", "guided": "collision-aware and contact guidance"}
 
 
 def _read_report(folder: Path) -> dict | None:

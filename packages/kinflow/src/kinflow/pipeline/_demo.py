@@ -3,7 +3,7 @@
 The installed models (kinflow-models) on fresh procedural scenes, judged with the paper's protocol
 beside its Table I → procedural objects → cluttered scenes → validated grasp data (kinflow-eval), topped up until every
 gripper has enough → a short training run → grasps sampled on a held-out scene, with and without
-collision-aware guidance → kinflow-eval (collision check, lift test) → report (Markdown, JSON, PNG,
+collision-aware and contact guidance → kinflow-eval (collision check, lift test) → report (Markdown, JSON, PNG,
 the grasp files with their verdicts and flow paths, this run's MCAP logs).
 """
 
@@ -25,7 +25,7 @@ from kinflow.core import GraspSet, atomic_write_bytes
 from kinflow.datagen import DatagenError
 
 SAMPLE_STEPS = 20  # Euler steps of the flow, the reference's
-MODES = ("plain", "guided")  # without / with collision-aware guidance
+MODES = ("plain", "guided")  # without / with collision-aware and contact guidance
 
 # What each --device runs when an option is not given: a few minutes on 2 CPU cores, or a GPU-sized run
 # (the datagen and TrainConfig defaults, the reference network, the GPU judge (MuJoCo Warp, else MJX) with the reference protocol).
@@ -335,7 +335,10 @@ def run_demo(out: Path, cfg: DemoConfig, console) -> dict:
                 task = bar.add_task("sample until collision-free, lift test", total=None)
 
                 def advance(g, sid, row, total):
-                    bar.update(task, total=total, description=f"{g}: sample until collision-free, lift test")
+                    t = bar.tasks[task]
+                    if t.total != total or t.completed >= total:  # each model's benchmark counts from 0
+                        bar.reset(task, total=total)
+                    bar.update(task, description=f"{g}: sample until collision-free, lift test")
                     bar.advance(task)
 
                 shipped = shipped_rows(out, work, cfg, log, advance)

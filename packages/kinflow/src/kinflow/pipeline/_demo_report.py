@@ -9,7 +9,7 @@ import numpy as np
 
 from ._benchmark import OCCUPIED, _occupied
 
-GUIDANCE = {"plain": "none", "guided": "collision-aware"}
+GUIDANCE = {"plain": "none", "guided": "collision-aware and contact"}
 TRAIN_SCENE_RENDERS = 2  # training scenes drawn beside the held-out one
 GRASP_PANELS = 4  # held and failed grasps drawn per sampled set, each
 
@@ -106,7 +106,7 @@ def _njd(x) -> str:
 
 def result_line(g: str, mode: str, e: dict) -> str:
     """One line of the summary the demo prints: success, collision rate and NJD of a sampled set."""
-    return (f"{g:8s} {GUIDANCE[mode] + ' guidance':26s} success {_pct(e['success_rate']):>5s} % "
+    return (f"{g:8s} {GUIDANCE[mode] + ' guidance':38s} success {_pct(e['success_rate']):>5s} % "
             f"[{_pct(e['success_ci95'][0])}, {_pct(e['success_ci95'][1])}]  collision {_pct(e['collision_rate']):>5s} %  "
             f"NJD {_njd(e['njd'])}")
 
@@ -146,7 +146,7 @@ def _shipped_lines(rep: dict) -> list[str]:
     lines = ["## The installed models on fresh scenes", "",
              f"{n} procedural scenes drawn of objects no shipped model was trained on (procedural seed "
              f"{sh['object_seed']}), judged with the reference protocol (`EvalConfig()`, "
-             f"{rep['judge']['backend']} judge): grasps sampled with collision-aware guidance in rounds of 100 until "
+             f"{rep['judge']['backend']} judge): grasps sampled with collision-aware and contact guidance in rounds of 100 until "
              f"{target} per scene are collision-free (the paper: 100), those lift-tested. The interval is a "
              "scene-level bootstrap. As the paper's test set (scenes of its dataset, objects with stable grasps), "
              f"an object is placed only when some judged gripper holds at least {sh.get('graspable_min', 2)} of "
@@ -193,7 +193,7 @@ def markdown(rep: dict) -> str:
              + f"on {', '.join(rep['trained_on'])} for {tr['steps']} "
              f"step{'' if tr['steps'] == 1 else 's'} ({cfg['minutes']:g} min budget{first}; final loss {loss}); "
              f"sampled {cfg['samples']} grasps per gripper on a "
-             f"held-out scene ({', '.join(rep['heldout']['objects'])}), without and with collision-aware guidance "
+             f"held-out scene ({', '.join(rep['heldout']['objects'])}), without and with collision-aware and contact guidance "
              "(the same prior samples for both).", "", _judge(rep), "",
              "| gripper | guidance | success % [95 % CI] | collision % | NJD | held / sampled | held of the "
              f"collision-free ones with ≥ {OCCUPIED} cloud points in the closing region |",
