@@ -119,7 +119,7 @@ def test_demo_writes_a_complete_report(demo_run):
     assert "| gripper | guidance | success % [95 % CI] | collision % | NJD | held / sampled |" in md
     assert "quick protocol" in md and "EvalConfig.quick()" in md
     for g in GRIPPERS:
-        assert f"| {g} | none |" in md and f"| {g} | collision-aware |" in md
+        assert f"| {g} | none |" in md and f"| {g} | collision-aware and contact |" in md
     for name in [p for kind in img.values() for p in kind]:
         assert (report / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert f"]({name})" in md
