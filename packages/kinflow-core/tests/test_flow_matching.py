@@ -181,10 +181,11 @@ def test_contact_correction_moves_an_empty_grasp_to_the_object_and_leaves_a_full
 
     target = jnp.array([0.05, 0.0, 0.0])
 
-    def pull(x):
-        return jnp.linalg.norm(x.p - target)
+    def pull(x):  # (distance, empty)
+        d = jnp.linalg.norm(x.p - target)
+        return d, d > 0.003
 
-    corr = contact_correction(pull, lambda x: pull(x) > 0.003, start=0.5, lr=0.002, iters=3)
+    corr = contact_correction(pull, start=0.5, lr=0.002, iters=3)
     x = GraspState(jnp.eye(3), jnp.array([0.04, 0.0, 0.0]), jnp.zeros(2))
     y = corr(x, jnp.asarray(0.9))  # 1 cm away: three steps of 2 mm straight at the target
     np.testing.assert_allclose(np.asarray(y.p), [0.046, 0.0, 0.0], atol=1e-6)

@@ -125,14 +125,14 @@ def collision_correction(cost: Callable[[GraspState], jnp.ndarray], *, start: fl
     return corr
 
 
-def contact_correction(pull: Callable[[GraspState], jnp.ndarray], empty: Callable[[GraspState], jnp.ndarray], *,
+def contact_correction(pull: Callable[[GraspState], tuple[jnp.ndarray, jnp.ndarray]], *,
                        start: float = 0.7, lr: float = 0.005, iters: int = 3,
                        ) -> Callable[[GraspState, jnp.ndarray], GraspState]:
-    """Normalised position steps down ``pull(state)`` for grasps that would close on nothing.
+    """Normalised position steps down a distance for grasps that would close on nothing.
 
-    ``empty(state)`` (a boolean) says that the grasp's closing region holds too little of the
-    object; ``pull(state)`` (m) is a differentiable distance from that region to the object's
-    nearest points. While ``empty`` and once t ≥ ``start``, each of ``iters`` iterations moves the
+    ``pull(state)`` returns ``(distance, empty)``: a differentiable distance (m) from the grasp's
+    closing region to the object's nearest points, and a boolean saying that the region holds too
+    little of the object (one evaluation gives both). While ``empty`` and once t ≥ ``start``, each of ``iters`` iterations moves the
     grasp by ``lr`` (m) against the gradient of ``pull`` with respect to its position; rotation and
     joints are left to the flow, and grasps that close on something are left alone. With the
     defaults an empty grasp may travel up to 10.5 cm over the last 30 % of a 20-step flow (7 steps
@@ -145,8 +145,8 @@ def contact_correction(pull: Callable[[GraspState], jnp.ndarray], empty: Callabl
 
     def steps(x: GraspState):
         def one(x, _):
-            g = jax.grad(lambda dp: pull(GraspState(x.R, x.p + dp, x.u)))(jnp.zeros_like(x.p))
-            on = jnp.asarray(empty(x), x.p.dtype)
+            g, empty = jax.grad(lambda dp: pull(GraspState(x.R, x.p + dp, x.u)), has_aux=True)(jnp.zeros_like(x.p))
+            on = jnp.asarray(empty, x.p.dtype)
             return GraspState(x.R, x.p - on * lr * g / jnp.sqrt(jnp.sum(g * g) + 1e-20), x.u), None
 
         return jax.lax.scan(one, x, None, length=iters)[0]

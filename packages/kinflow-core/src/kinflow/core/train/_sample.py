@@ -53,15 +53,7 @@ def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), 
     lo, hi = jnp.asarray(spec.lower, jnp.float32), jnp.asarray(spec.upper, jnp.float32)
     use_dummy = dummy is not None and dummy in net.grippers and guidance != 1.0
     cm = collision_model(spec)
-    if spec.contacts:
-        from .. import kinematics
-
-        kin = kinematics(spec)
-        cp_links = np.array([kin.link_index(c.link) for c in spec.contacts])
-        cp_local = np.array([c.point for c in spec.contacts], np.float32)
-
-        def cp_points(q):  # (C, 3) contact points in the base frame
-            return kin.points(q, cp_links, cp_local)
+    contacts_in_base = _contacts_in_base(spec)
 
     def sample(net, points, key):
         feats = net.encode_scene(points)
@@ -72,8 +64,8 @@ def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), 
         if use_dummy:
             field = guided(field, _field(net, feats, dummy, False), guidance, guidance_until)
         correction = None
+        sub = points[jax.random.choice(kc, points.shape[0], (min(collision_points, points.shape[0]),), replace=False)]
         if collision_guidance and cm.n:
-            sub = points[jax.random.choice(kc, points.shape[0], (min(collision_points, points.shape[0]),), replace=False)]
 
             def cost(x: GraspState):
                 T = jnp.eye(4, dtype=x.p.dtype).at[:3, :3].set(x.R).at[:3, 3].set(x.p)
@@ -91,23 +83,15 @@ def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), 
             one = collision_correction(cost, start=collision_start, depth_below=depth)
             correction = jax.vmap(one, in_axes=(0, None))
         if contact_guidance and spec.contacts:
-            kc2 = jax.random.fold_in(kc, 1)
-            sub = points[jax.random.choice(kc2, points.shape[0], (min(collision_points, points.shape[0]),), replace=False)]
             counted = (sub[:, 2] > table_height + OCCUPANCY_TABLE_MARGIN) if table_height is not None else jnp.ones(
                 sub.shape[0], bool)
 
-            def dist(x: GraspState):
+            def pull(x: GraspState):  # (mean distance of the nearest counted points, closes on too few)
                 q = lo + (x.u + 1.0) * 0.5 * (hi - lo)
-                a = x.R @ cp_points(q).T  # (3, C)
-                return jnp.where(counted, _closing_distances(a.T + x.p, sub), jnp.inf)
+                d = jnp.where(counted, _closing_distances(contacts_in_base(q) @ x.R.T + x.p, sub), jnp.inf)
+                return -jnp.mean(jax.lax.top_k(-d, contact_min)[0]), jnp.sum(d < contact_radius) < contact_min
 
-            def pull(x: GraspState):
-                return -jnp.mean(jax.lax.top_k(-dist(x), contact_min)[0])
-
-            def empty(x: GraspState):
-                return jnp.sum(dist(x) < contact_radius) < contact_min
-
-            reach = jax.vmap(contact_correction(pull, empty, start=collision_start, lr=contact_lr), in_axes=(0, None))
+            reach = jax.vmap(contact_correction(pull, start=collision_start, lr=contact_lr), in_axes=(0, None))
             if correction is None:
                 correction = reach
             else:
@@ -152,16 +136,21 @@ def to_grasp_set(gripper: str, state: GraspState, path: GraspState | None = None
     return GraspSet(gripper, T, q, gripper_version=spec.version, scene_id=scene_id, extra=extra)
 
 
+def _contacts_in_base(spec):
+    """``q (…, D) -> (…, C, 3)``: the gripper's contact points (``spec.contacts``) in its base frame,
+    JAX-traceable; a gripper without contact points gets its base link's origin (C = 1)."""
+    from .. import kinematics
+
+    kin = kinematics(spec)
+    links = np.array([kin.link_index(c.link) for c in spec.contacts]) if spec.contacts else np.array([0])
+    local = np.array([c.point for c in spec.contacts], np.float32) if spec.contacts else np.zeros((1, 3), np.float32)
+    return lambda q: kin.points(q, links, local)
+
+
 def contact_points(gs: GraspSet) -> np.ndarray:
     """(N, C, 3) scene-frame positions of the gripper's contact points (``spec.contacts``) at each
     grasp's pose and DoFs; a gripper without contact points gets its base link's origin (C = 1)."""
-    from .. import kinematics
-
-    spec = registry.get(gs.gripper)
-    kin = kinematics(spec)
-    links = np.array([kin.link_index(c.link) for c in spec.contacts]) if spec.contacts else np.array([0])
-    local = np.array([c.point for c in spec.contacts]) if spec.contacts else np.zeros((1, 3))
-    tips = np.asarray(kin.points(np.asarray(gs.dofs, np.float32), links, local), dtype=float)  # (N, C, 3) base frame
+    tips = np.asarray(_contacts_in_base(registry.get(gs.gripper))(np.asarray(gs.dofs, np.float32)), dtype=float)
     return np.einsum("nij,ncj->nci", gs.poses[:, :3, :3], tips) + gs.poses[:, None, :3, 3]
 
 
