@@ -246,3 +246,55 @@ def test_contact_seeds_face_up_from_the_table_when_it_is_known():
     # an up direction no normal faces falls back to the whole surface
     flat = np.tile([0.0, 0.0, 1.0], (len(p), 1))
     assert len(seed_points(p, flat, 8, np.random.default_rng(0), up=[0, 0, -1], up_min=0.8)) == 8
+
+
+@pytest.mark.parametrize("name", ["allegro", "shadow"])
+def test_fingers_are_chains_of_their_own(name):
+    """Each fingertip's group holds the DoFs that move it and no other fingertip (disjoint, one per
+    finger), read off the kinematics, and the primitives those DoFs move."""
+    from kinflow.core import collision_model
+    from kinflow.datagen._contact_matching import finger_groups
+    from kinflow.datagen._gripper_frame import fingertips
+
+    spec = registry.get(name)
+    groups = finger_groups(spec)
+    assert len(groups) == fingertips(spec).k
+    dofs = np.concatenate([d for d, _ in groups])
+    assert len(dofs) == len(set(dofs.tolist())) and all(len(d) >= 3 for d, _ in groups)
+    prims = [set(p.tolist()) for _, p in groups]
+    assert all(prims) and all(not (a & b) for i, a in enumerate(prims) for b in prims[i + 1:])
+    assert max(max(p) for p in prims) < collision_model(spec).n
+
+
+def test_fingers_close_until_next_to_the_object():
+    """``finger_gap``: every finger of an open hand around a box moves towards its closed pose and
+    stops just before it comes within the gap — the last step it took keeps the gap, one more would
+    not (or it ends closed, touching nothing); the other DoFs and the pose stay as they were."""
+    from kinflow.core import collision_model
+    from kinflow.datagen._contact_matching import _primitive_clearance_fn, close_fingers_until, finger_groups
+    import jax.numpy as jnp
+
+    spec = registry.get("allegro")
+    box = trimesh.creation.box(extents=(0.05, 0.05, 0.05))
+    p, _ = surface_samples(box, 3000, np.random.default_rng(0))
+    half = 0.5 * (np.asarray(spec.q_open, float) + np.asarray(spec.q_closed, float))
+    T = np.eye(4)
+    T[:3, 3] = -contact_centroids(spec, half).mean(0)  # the half-closed fingertips' centroid at the box's centre
+    q0 = np.asarray(spec.q_open, float)[None]
+    gap, steps = 0.003, 20
+    q = close_fingers_until(spec, T[None], q0, p, gap, steps=steps)
+    sd = lambda qq: np.asarray(_primitive_clearance_fn(spec)(jnp.asarray(T[None], jnp.float32),  # noqa: E731
+                                                            jnp.asarray(qq, jnp.float32), jnp.asarray(p, jnp.float32)))[0]
+    closed, moved = np.asarray(spec.q_closed, float), 0
+    for d, prims in finger_groups(spec):
+        frac = (q[0, d] - q0[0, d]) / np.where(np.abs(closed[d] - q0[0, d]) > 1e-9, closed[d] - q0[0, d], 1.0)
+        f = float(np.max(frac))
+        assert np.allclose(frac[np.abs(closed[d] - q0[0, d]) > 1e-9], f) and 0 <= f <= 1
+        assert sd(q)[prims].min() >= gap
+        if f < 1:  # stopped by the box: one more step brings this finger within the gap
+            nxt = q.copy()
+            nxt[0, d] = q0[0, d] + min(f + 1 / steps, 1) * (closed[d] - q0[0, d])
+            assert sd(nxt)[prims].min() < gap
+            moved += f > 0
+    assert moved >= 2  # most fingers closed part of the way onto the box
+    assert collision_model(spec).n > 0

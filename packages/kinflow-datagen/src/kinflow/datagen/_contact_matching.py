@@ -61,6 +61,11 @@ class ContactMatchingConfig(BaseModel):
         0.002, ge=0, description="open each grasp's fingers towards the spec's open pose until every collision "
         "primitive is this far off the object (m); grasps still penetrating fully open are dropped")
     clearance_points: int = Field(4096, gt=0, description="object surface points for the clearance check")
+    finger_gap: float | None = Field(
+        None, gt=0, description="after matching (and opening until ``clearance``), close each finger on its own "
+        "along its path to q_closed until its collision primitives come this close to the object (m), so every "
+        "finger starts the close next to the surface and they squeeze together instead of the first one to "
+        "arrive pushing the object away (None: start where the matching left the fingers)")
     seed_up_min: float = Field(0.8, ge=-1, le=1, description="where the table's up direction is known (a "
                                "placement search): seeds only on surface points whose outward normal makes at "
                                "least this cosine with it, so the palm does not start under the object "
@@ -448,6 +453,80 @@ def open_until_clear(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray
         chosen[rem[new]] = k
     keep = np.flatnonzero(chosen >= 0)
     return keep, out[keep]
+
+
+def finger_groups(spec: GripperSpec) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per fingertip (contact-candidate link): the DoFs that move it and no other fingertip, and the
+    collision primitives those DoFs move — the finger as a chain of its own. Read off the kinematics
+    (which links each DoF moves), so it holds for any hand; DoFs shared by fingertips (a wrist) and
+    fingertips without DoFs of their own get empty groups."""
+    kin, cm, ft = kinematics(spec), collision_model(spec), fingertips(spec)
+    q0 = np.asarray(spec.q_open, np.float32)
+    base = np.asarray(kin.forward(q0), float)
+    moves = np.zeros((spec.n_dofs, kin.n_links), bool)  # DoF j moves link l
+    for j in range(spec.n_dofs):
+        for d in (0.05, -0.05):
+            q = q0.copy()
+            q[j] = np.clip(q[j] + d, spec.lower[j], spec.upper[j])
+            moves[j] |= np.abs(np.asarray(kin.forward(q), float) - base).max(axis=(1, 2)) > 1e-7
+    tips = moves[:, ft.link]  # (D, K)
+    out = []
+    for k in range(ft.k):
+        own = np.flatnonzero(tips[:, k] & (tips.sum(1) == 1))
+        links = moves[own].any(0) if len(own) else np.zeros(kin.n_links, bool)
+        out.append((own, np.flatnonzero(links[np.asarray(cm.link)])))
+    return out
+
+
+def close_fingers_until(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, points: np.ndarray,
+                        gap: float, steps: int = 20) -> np.ndarray:
+    """Each finger of each grasp (:func:`finger_groups`) moved along its straight DoF path towards
+    ``spec.q_closed`` by the largest of ``steps`` equal fractions before which none of its primitives
+    comes within ``gap`` (m) of ``points`` — the fingers close on the object together, each stopping
+    next to it; a finger that meets nothing ends closed. Fingers already within ``gap`` stay.
+
+    Returns:
+        (N, D) the new DoFs.
+    """
+    n = len(T_obj_base)
+    groups = finger_groups(spec)
+    if n == 0 or not groups:
+        return np.asarray(dofs, np.float64)
+    q = np.asarray(dofs, np.float64)
+    own = np.zeros(spec.n_dofs, bool)
+    for d, _ in groups:
+        own[d] = True
+    delta = np.where(own, np.asarray(spec.q_closed, float) - q, 0.0)  # (N, D)
+    fr = np.arange(steps + 1) / steps
+    fn = _primitive_clearance_fn(spec)
+    P = jnp.asarray(points, jnp.float32)
+    sd = np.empty((n, steps + 1, collision_model(spec).n))
+    for a in range(0, n, 64):
+        b = min(a + 64, n)
+        qs = (q[a:b, None] + fr[None, :, None] * delta[a:b, None]).reshape(-1, spec.n_dofs)
+        Ts = np.repeat(np.asarray(T_obj_base[a:b], np.float32), steps + 1, axis=0)
+        m = len(qs)
+        pad = np.minimum(np.arange(pow2_bucket(m, 16)), m - 1)
+        sd[a:b] = np.asarray(fn(jnp.asarray(Ts[pad]), jnp.asarray(qs[pad], jnp.float32), P))[:m].reshape(b - a, steps + 1, -1)
+    out = q.copy()
+    for d, prims in groups:
+        if len(d) == 0 or len(prims) == 0:
+            continue
+        near = sd[:, :, prims].min(-1) < gap  # (N, S+1)
+        first = np.where(near.any(1), near.argmax(1), steps + 1)  # the first fraction that comes too close
+        k = np.maximum(first - 1, 0)
+        out[:, d] = q[:, d] + fr[k][:, None] * delta[:, d]
+    return out
+
+
+def _primitive_clearance_fn(spec: GripperSpec):
+    """Jitted (T (N,4,4), q (N,D), points (M,3)) → (N, P) each primitive's smallest signed distance."""
+
+    def build():
+        cm = collision_model(spec)
+        return jax.jit(jax.vmap(lambda T, q, P: jnp.min(cm.signed_distance(T, q, P), axis=0), in_axes=(0, 0, None)))
+
+    return spec.cached("primitive_clearance_fn", build)
 
 
 def clearances(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, points: np.ndarray,

@@ -20,6 +20,7 @@ from ._antipodal import AntipodalConfig, sample_antipodal, surface_samples
 from ._contact_matching import (
     ContactMatchingConfig,
     _on_accelerator,
+    close_fingers_until,
     open_until_clear,
     pow2_bucket,
     sample_contact_matching_many,
@@ -114,6 +115,9 @@ def sample_candidates_many(spec: GripperSpec, objs: list[ObjectSpec], cfg: Grasp
                 sub = p[rng.choice(len(p), min(cfg.contact.clearance_points, len(p)), replace=False)]
                 keep, q = open_until_clear(spec, T, q, sub, cfg.contact.clearance)
                 T = T[keep]
+            if cfg.contact.finger_gap is not None and len(T):
+                sub = p[rng.choice(len(p), min(cfg.contact.clearance_points, len(p)), replace=False)]
+                q = close_fingers_until(spec, T, q, sub, cfg.contact.finger_gap)
             out.append((T, q))
     result = []
     for (T, q), rng in zip(out, rngs):
