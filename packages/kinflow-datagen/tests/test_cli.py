@@ -107,6 +107,13 @@ def test_datagen_refuses_a_folder_of_other_settings_naming_the_field(cli, tmp_pa
     (out / "datagen.json").write_text(json.dumps(made))
     with pytest.raises(KinflowError, match="no OBJ"):
         cli(*args, "--candidates", "8", "--per-placement", "0")
+    # the finger pre-close came later too, off by default: any folder made before it resumes
+    made = json.loads((out / "datagen.json").read_text())
+    assert made["config"]["contact"]["finger_gap"] is None
+    del made["config"]["contact"]["finger_gap"]
+    (out / "datagen.json").write_text(json.dumps(made))
+    with pytest.raises(KinflowError, match="no OBJ"):
+        cli(*args, "--candidates", "8", "--per-placement", "0")
     # ... a hand's folder with placement grasps was made with seeds everywhere, and is not resumed as today's
     hand = ["datagen", "--gripper", "allegro", "--scenes", "1", "--objects", str(none), "--per-placement", "8",
             "-o", str(tmp_path / "hand")]
