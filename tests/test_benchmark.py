@@ -58,7 +58,8 @@ def test_benchmark_cli_writes_the_table(trained, tmp_path):
     p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "benchmark", "--checkpoint", str(ckpt), "--data", str(toy),
                         "--split", "all", "-o", str(tmp_path / "bench"), "--quick", "--target", "4", "--batch", "8",
                         "--rounds", "1", "--scenes", "2", "--steps", "4", "--method", "heun", "--guidance", "1.5",
-                        "--min-occupancy", "1", "--gripper", "franka", "--no-collision-guidance", "--no-contact-guidance"],
+                        "--min-occupancy", "1", "--gripper", "franka", "--no-collision-guidance", "--no-contact-guidance",
+                        "--all-scenes"],
                        capture_output=True, text=True, env=env, timeout=600)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
     assert "| franka | 2 |" in p.stdout and (tmp_path / "bench" / "benchmark.md").is_file()
