@@ -29,8 +29,7 @@ from kinflow.core import Pose, SceneSpec, registry  # noqa: E402
 from kinflow.datagen._grasp_data import GraspDataConfig  # noqa: E402
 from kinflow.datagen._placement import placement_candidates  # noqa: E402
 from kinflow.eval import EvalConfig, impulse_test  # noqa: E402
-from kinflow.eval._scene_mjcf import scene_model  # noqa: E402
-from kinflow.eval._world import sim_options  # noqa: E402
+from kinflow.eval._probe import close_on  # noqa: E402
 
 
 def _pose(M: np.ndarray) -> Pose:
@@ -40,27 +39,10 @@ def _pose(M: np.ndarray) -> Pose:
 
 
 def close_once(spec, obj, T_obj_base, q, ecfg, base_dir):
-    """(object displacement while closing (m), summed finger normal force at the end (N), bodies touching)."""
-    model, h = scene_model(None, spec, objects=[(obj, _pose(np.linalg.inv(T_obj_base)))],
-                           options=sim_options(ecfg, gravity=False), base_dir=base_dir)
-    data = mujoco.MjData(model)
-    g = h.gripper
-    g.set_pose(model, data, np.eye(4), q)
-    mujoco.mj_forward(model, data)
-    g.set_targets(data, spec.q_closed)
-    og, gg = set(h.geom_ids[0].tolist()), set(g.geom_ids.tolist())
-    body = model.geom_bodyid[next(iter(og))]
-    p0 = data.xpos[body].copy()
-    mujoco.mj_step(model, data, ecfg.resolved_close_steps(spec))
-    force, touching, f6 = 0.0, set(), np.zeros(6)
-    for i in range(data.ncon):
-        c = data.contact[i]
-        pair = {int(c.geom1), int(c.geom2)}
-        if pair & og and pair & gg:
-            mujoco.mj_contactForce(model, data, i, f6)
-            force += float(f6[0])
-            touching.add(int(model.geom_bodyid[next(iter(pair & gg))]))
-    return float(np.linalg.norm(data.xpos[body] - p0)), force, len(touching)
+    """(object displacement while closing (m), summed finger normal force at the end (N), bodies
+    touching): the judge's close probe from the grasp's own pose and DoFs."""
+    p = close_on(spec, obj, _pose(np.linalg.inv(T_obj_base)), ecfg, q=q, base_dir=base_dir)
+    return p.pushed, p.total_force, len(p.force)
 
 
 def _config(base: dict, sets: dict) -> GraspDataConfig:

@@ -459,7 +459,11 @@ def finger_groups(spec: GripperSpec) -> list[tuple[np.ndarray, np.ndarray]]:
     """Per fingertip (contact-candidate link): the DoFs that move it and no other fingertip, and the
     collision primitives those DoFs move — the finger as a chain of its own. Read off the kinematics
     (which links each DoF moves), so it holds for any hand; DoFs shared by fingertips (a wrist) and
-    fingertips without DoFs of their own get empty groups."""
+    fingertips without DoFs of their own get empty groups. Built once per spec."""
+    return spec.cached("finger_groups", lambda: _finger_groups(spec))
+
+
+def _finger_groups(spec: GripperSpec) -> list[tuple[np.ndarray, np.ndarray]]:
     kin, cm, ft = kinematics(spec), collision_model(spec), fingertips(spec)
     q0 = np.asarray(spec.q_open, np.float32)
     base = np.asarray(kin.forward(q0), float)
@@ -498,16 +502,9 @@ def close_fingers_until(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndar
         own[d] = True
     delta = np.where(own, np.asarray(spec.q_closed, float) - q, 0.0)  # (N, D)
     fr = np.arange(steps + 1) / steps
-    fn = _primitive_clearance_fn(spec)
-    P = jnp.asarray(points, jnp.float32)
-    sd = np.empty((n, steps + 1, collision_model(spec).n))
-    for a in range(0, n, 64):
-        b = min(a + 64, n)
-        qs = (q[a:b, None] + fr[None, :, None] * delta[a:b, None]).reshape(-1, spec.n_dofs)
-        Ts = np.repeat(np.asarray(T_obj_base[a:b], np.float32), steps + 1, axis=0)
-        m = len(qs)
-        pad = np.minimum(np.arange(pow2_bucket(m, 16)), m - 1)
-        sd[a:b] = np.asarray(fn(jnp.asarray(Ts[pad]), jnp.asarray(qs[pad], jnp.float32), P))[:m].reshape(b - a, steps + 1, -1)
+    qs = (q[:, None] + fr[None, :, None] * delta[:, None]).reshape(-1, spec.n_dofs)  # every fraction of every grasp
+    Ts = np.repeat(np.asarray(T_obj_base), steps + 1, axis=0)
+    sd = primitive_clearances(spec, Ts, qs, points).reshape(n, steps + 1, -1)
     out = q.copy()
     for d, prims in groups:
         if len(d) == 0 or len(prims) == 0:
@@ -519,28 +516,18 @@ def close_fingers_until(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndar
     return out
 
 
-def _primitive_clearance_fn(spec: GripperSpec):
-    """Jitted (T (N,4,4), q (N,D), points (M,3)) → (N, P) each primitive's smallest signed distance."""
-
-    def build():
-        cm = collision_model(spec)
-        return jax.jit(jax.vmap(lambda T, q, P: jnp.min(cm.signed_distance(T, q, P), axis=0), in_axes=(0, 0, None)))
-
-    return spec.cached("primitive_clearance_fn", build)
-
-
-def clearances(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, points: np.ndarray,
-               block: int = 1024) -> np.ndarray:
-    """(N,) smallest signed distance (m) of each grasp's collision primitives to ``points`` (M, 3),
-    in power-of-two batches (few compiled sizes); +inf for a gripper without collision geometry."""
-    n = len(T_obj_base)
-    if n == 0 or collision_model(spec).n == 0:
-        return np.full(n, np.inf)
-    fn = _clearance_fn(spec)
+def primitive_clearances(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, points: np.ndarray,
+                         block: int = 1024) -> np.ndarray:
+    """(N, P) smallest signed distance (m) of each grasp's every collision primitive to ``points``
+    (M, 3), in power-of-two batches (few compiled sizes)."""
+    n, n_prim = len(T_obj_base), collision_model(spec).n
+    out = np.empty((n, n_prim))
+    if n == 0 or n_prim == 0:
+        return out
+    fn = _primitive_clearance_fn(spec)
     P = jnp.asarray(points, jnp.float32)
     T = np.asarray(T_obj_base, np.float32)
     q = np.asarray(dofs, np.float32)
-    out = np.empty(n)
     for a in range(0, n, block):
         idx = np.arange(a, min(a + block, n))
         pad = idx[np.minimum(np.arange(pow2_bucket(len(idx), 16)), len(idx) - 1)]
@@ -548,11 +535,21 @@ def clearances(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, poin
     return out
 
 
-def _clearance_fn(spec: GripperSpec):
-    """Jitted (T (N,4,4), q (N,D), points (M,3)) → (N,) smallest signed distance, built once per spec."""
+def clearances(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, points: np.ndarray,
+               block: int = 1024) -> np.ndarray:
+    """(N,) smallest signed distance (m) of each grasp's collision primitives to ``points`` (M, 3);
+    +inf for a gripper without collision geometry."""
+    if collision_model(spec).n == 0:
+        return np.full(len(T_obj_base), np.inf)
+    return primitive_clearances(spec, T_obj_base, dofs, points, block).min(axis=1, initial=np.inf)
+
+
+def _primitive_clearance_fn(spec: GripperSpec):
+    """Jitted (T (N,4,4), q (N,D), points (M,3)) → (N, P) each primitive's smallest signed distance,
+    built once per spec."""
 
     def build():
         cm = collision_model(spec)
-        return jax.jit(jax.vmap(lambda T, q, P: jnp.min(cm.signed_distance(T, q, P)), in_axes=(0, 0, None)))
+        return jax.jit(jax.vmap(lambda T, q, P: jnp.min(cm.signed_distance(T, q, P), axis=0), in_axes=(0, 0, None)))
 
-    return spec.cached("clearance_fn", build)
+    return spec.cached("primitive_clearance_fn", build)

@@ -111,13 +111,13 @@ def sample_candidates_many(spec: GripperSpec, objs: list[ObjectSpec], cfg: Grasp
         found = sample_contact_matching_many(spec, clouds, contact, seeds=seeds, pad_to=pad_to, ups=ups)
         out = []
         for (p, _), (T, q, _, _), rng in zip(clouds, found, rngs):
-            if cfg.contact.clearance > 0 and len(T):
+            if (cfg.contact.clearance > 0 or cfg.contact.finger_gap is not None) and len(T):
                 sub = p[rng.choice(len(p), min(cfg.contact.clearance_points, len(p)), replace=False)]
-                keep, q = open_until_clear(spec, T, q, sub, cfg.contact.clearance)
-                T = T[keep]
-            if cfg.contact.finger_gap is not None and len(T):
-                sub = p[rng.choice(len(p), min(cfg.contact.clearance_points, len(p)), replace=False)]
-                q = close_fingers_until(spec, T, q, sub, cfg.contact.finger_gap)
+                if cfg.contact.clearance > 0:
+                    keep, q = open_until_clear(spec, T, q, sub, cfg.contact.clearance)
+                    T = T[keep]
+                if cfg.contact.finger_gap is not None and len(T):
+                    q = close_fingers_until(spec, T, q, sub, cfg.contact.finger_gap)
             out.append((T, q))
     result = []
     for (T, q), rng in zip(out, rngs):

@@ -30,6 +30,7 @@ class CloseProbe:
     force: dict[str, float] = field(default_factory=dict)  # normal force per gripper body at the end
     finite: bool = True  # the simulation stayed finite
     travel: float = 1.0  # how far the joints moved towards q_closed (1: all the way), with the box in the way
+    pushed: float = 0.0  # how far the object moved while the hand closed on it
 
     @property
     def touched(self) -> bool:
@@ -84,17 +85,22 @@ def box_between_fingers(spec: GripperSpec, *, mass: float = 0.3, at: float = 0.5
 
 
 def close_on(spec: GripperSpec, obj: ObjectSpec, pose: Pose, cfg: EvalConfig = EvalConfig(), *,
-             every: int = 10, at: float = float("nan")) -> CloseProbe:
-    """Close from ``q_open`` on ``obj`` (base at the origin) in the judge's zero-gravity world."""
-    model, h = scene_model(None, spec, objects=[(obj, pose)], options=sim_options(cfg, gravity=False))
+             every: int = 10, at: float = float("nan"), q=None, base_dir=None) -> CloseProbe:
+    """Close from ``q`` (default ``q_open``) on ``obj`` (base at the origin) in the judge's
+    zero-gravity world; ``base_dir`` resolves the object's mesh paths."""
+    q_start = spec.q_open if q is None else q
+    model, h = scene_model(None, spec, objects=[(obj, pose)], options=sim_options(cfg, gravity=False),
+                           base_dir=base_dir)
     data = mujoco.MjData(model)
     g = h.gripper
-    g.set_pose(model, data, np.eye(4), spec.q_open)
+    g.set_pose(model, data, np.eye(4), q_start)
     mujoco.mj_forward(model, data)
     g.set_targets(data, spec.q_closed)
     og, gg = set(h.geom_ids[0].tolist()), set(g.geom_ids.tolist())
+    obj_body = int(model.geom_bodyid[next(iter(og))])
+    p0 = data.xpos[obj_body].copy()
     kin = kinematics(spec)
-    j_open = np.asarray(kin.joint_values(np.asarray(spec.q_open, np.float32)), float)
+    j_start = np.asarray(kin.joint_values(np.asarray(q_start, np.float32)), float)
     j_closed = np.asarray(kin.joint_values(np.asarray(spec.q_closed, np.float32)), float)
     deepest = final = 0.0
     finite = True
@@ -120,8 +126,9 @@ def close_on(spec: GripperSpec, obj: ObjectSpec, pose: Pose, cfg: EvalConfig = E
         mujoco.mj_contactForce(model, data, i, f6)
         body = model.body(model.geom_bodyid[gid]).name
         force[body] = force.get(body, 0.0) + float(f6[0])
-    moved = np.abs(data.qpos[g.qpos_adr] - j_open).sum() / max(np.abs(j_closed - j_open).sum(), 1e-12)
-    return CloseProbe(obj, pose, at, deepest, final, force, finite, float(moved) if finite else 0.0)
+    moved = np.abs(data.qpos[g.qpos_adr] - j_start).sum() / max(np.abs(j_closed - j_start).sum(), 1e-12)
+    pushed = float(np.linalg.norm(data.xpos[obj_body] - p0)) if finite else float("inf")
+    return CloseProbe(obj, pose, at, deepest, final, force, finite, float(moved) if finite else 0.0, pushed)
 
 
 def probe_close(spec: GripperSpec, cfg: EvalConfig = EvalConfig(), *, ats=(0.5, 0.7, 0.85), mass: float = 0.3) -> CloseProbe:
