@@ -210,7 +210,8 @@ def main() -> None:
         for proto in args.protocols.split(","):
             scene, gs = (lift_scene, lift_all) if proto == "lift" else (imp_scene, grasps_all)
             close = cfg.resolved_close_steps(spec)
-            T = {"impulse": impulse_schedule(cfg, close).n_steps, "lift": lift_schedule(cfg, close).n_steps,
+            prof = cfg.resolved_close_profile(spec)
+            T = {"impulse": impulse_schedule(cfg, close, prof).n_steps, "lift": lift_schedule(cfg, close, prof).n_steps,
                  "collision": 0}[proto]
             kw = {} if proto == "collision" else {"early_exit": args.early_exit}
             cpu_res = None

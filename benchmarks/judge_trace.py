@@ -399,7 +399,7 @@ def main() -> None:
     targets = target_ids(scene, grasps)
     opts = sim_options(cfg, gravity=False, mjx=True)
     job, model = build_job(scene, spec, options=opts, table=False, cylinder_segments=MJX_CYLINDER_SEGMENTS)
-    sched = impulse_schedule(cfg, cfg.resolved_close_steps(spec))
+    sched = impulse_schedule(cfg, cfg.resolved_close_steps(spec), cfg.resolved_close_profile(spec))
     obj = args.gso or args.mesh or "capsule"
     flags = [n for n, b in FLAGS.items() if model.opt.disableflags & b]
     print(f"# judge trace — {machine()}; object {obj}; gripper {spec.name}; config {'quick' if args.quick else 'reference'}"

@@ -107,13 +107,18 @@ def test_datagen_refuses_a_folder_of_other_settings_naming_the_field(cli, tmp_pa
     (out / "datagen.json").write_text(json.dumps(made))
     with pytest.raises(KinflowError, match="no OBJ"):
         cli(*args, "--candidates", "8", "--per-placement", "0")
-    # the finger pre-close came later too, off by default: any folder made before it resumes
+    # the finger pre-close came later too (contact matching only): a jaw's folder made before it, or with
+    # it off, resumes ...
     made = json.loads((out / "datagen.json").read_text())
-    assert made["config"]["contact"]["finger_gap"] is None
-    del made["config"]["contact"]["finger_gap"]
-    (out / "datagen.json").write_text(json.dumps(made))
-    with pytest.raises(KinflowError, match="no OBJ"):
-        cli(*args, "--candidates", "8", "--per-placement", "0")
+    assert made["config"]["contact"]["finger_gap"] == 0.0025
+    for old in (None, "absent"):
+        if old is None:
+            made["config"]["contact"]["finger_gap"] = None
+        else:
+            del made["config"]["contact"]["finger_gap"]
+        (out / "datagen.json").write_text(json.dumps(made))
+        with pytest.raises(KinflowError, match="no OBJ"):
+            cli(*args, "--candidates", "8", "--per-placement", "0")
     # ... a hand's folder with placement grasps was made with seeds everywhere, and is not resumed as today's
     hand = ["datagen", "--gripper", "allegro", "--scenes", "1", "--objects", str(none), "--per-placement", "8",
             "-o", str(tmp_path / "hand")]
@@ -123,6 +128,13 @@ def test_datagen_refuses_a_folder_of_other_settings_naming_the_field(cli, tmp_pa
     del made["config"]["contact"]["seed_up_min"]
     (tmp_path / "hand" / "datagen.json").write_text(json.dumps(made))
     with pytest.raises(KinflowError, match=r"other settings \(config.contact.seed_up_min -1.0 -> 0.8\)"):
+        cli(*hand)
+    # ... and a hand's folder made before the finger pre-close was made without it
+    made = json.loads((tmp_path / "hand" / "datagen.json").read_text())
+    made["config"]["contact"]["seed_up_min"] = 0.8
+    del made["config"]["contact"]["finger_gap"]
+    (tmp_path / "hand" / "datagen.json").write_text(json.dumps(made))
+    with pytest.raises(KinflowError, match=r"other settings \(config.contact.finger_gap None -> 0.0025\)"):
         cli(*hand)
 
 

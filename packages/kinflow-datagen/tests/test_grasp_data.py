@@ -319,7 +319,8 @@ def test_scene_lift_tests_stop_once_enough_held():
 def test_placement_candidates_clear_the_scene_where_shared_grasps_do_not():
     """Grasps searched for where an object lies (its table, its neighbour) pass MuJoCo's collision
     check in that scene far more often than the object's shared grasps; their yields account for
-    every sampled grasp; the search is seeded; the scene unit impulse-tests and places them."""
+    every sampled grasp; the search is seeded; the scene unit places them, impulse-testing them
+    first only when ``placement_impulse`` says so (by default the scene's lift test decides)."""
     from kinflow.core import ObjectSpec, PlacedObject, Pose, PrimitiveGeom, SceneSpec, TableSpec, registry
     from kinflow.datagen._grasp_data import GraspDataConfig, sample_candidates, scene_unit, to_scene
     from kinflow.datagen._placement import placement_candidates
@@ -347,7 +348,12 @@ def test_placement_candidates_clear_the_scene_where_shared_grasps_do_not():
     assert own >= 0.8 and own >= shared + 0.25, (own, shared)
 
     quick = EvalConfig.quick().model_dump(mode="json")
-    gs, y = scene_unit(spec, scene, {}, cfg.model_copy(update={"eval": quick, "keep_per_scene": 8}))
+    gs, y = scene_unit(spec, scene, {}, cfg.model_copy(update={"eval": quick, "keep_per_scene": 8,
+                                                               "placement_impulse": True}))
     assert y["shared_transferred"] == 0 and y["placement_candidates"] > 32  # both objects searched
     assert sum(y["reasons"]["placement_impulse"].values()) == y["placement_candidates"]
     assert y["transferred"] == y["placement_impulse_stable"] > 0 and y["held"] > 0
+    gs2, y2 = scene_unit(spec, scene, {}, cfg.model_copy(update={"eval": quick, "keep_per_scene": 8}))
+    assert not y2["reasons"]["placement_impulse"]  # no impulse test: every candidate goes on to the scene
+    assert y2["transferred"] == y2["placement_impulse_stable"] == y2["placement_candidates"] == y["placement_candidates"]
+    assert y2["collision_free"] >= y["collision_free"] and y2["held"] > 0

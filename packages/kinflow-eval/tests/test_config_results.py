@@ -59,6 +59,25 @@ def test_lift_schedule_rows():
     assert vocabulary("lift", s.labels)[3] == "lost_contact_lift_step_100"
 
 
+def test_the_closing_profile_is_the_grippers_unless_the_config_says():
+    """``motion.close_profile`` of the spec decides how the judge closes; ``EvalConfig.close_profile``
+    overrides it for every gripper; a result file records the profile that was used."""
+    from kinflow.core import registry
+    from kinflow.eval._protocols import _config_record
+
+    spec = registry.get("franka")
+    ramped = spec.model_copy(update={"motion": spec.motion.model_copy(update={"close_profile": "linear"})})
+    cfg = EvalConfig()
+    for sp, want in ((spec, "step"), (ramped, "linear")):
+        assert cfg.resolved_close_profile(sp) == want
+        assert _config_record(cfg, sp, "cpu")["close_profile_resolved"] == want
+        s = impulse_schedule(cfg, cfg.resolved_close_steps(sp), cfg.resolved_close_profile(sp))
+        assert (s.alpha[:1000] == 1).all() if want == "step" else s.alpha[0] == pytest.approx(1e-3)
+    assert EvalConfig(close_profile="step").resolved_close_profile(ramped) == "step"
+    with pytest.raises(ValueError, match="close profile"):
+        impulse_schedule(cfg, 10, "ramp")
+
+
 def test_decide_rules():
     cfg = EvalConfig()
     s = lift_schedule(EvalConfig(lift_steps=300), close_steps=10)  # checks: close, lift:100, lift:200, lift:300

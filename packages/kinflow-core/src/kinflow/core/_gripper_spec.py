@@ -95,12 +95,16 @@ class ActuatorSpec(_Model):
 
 
 class GraspMotion(_Model):
-    """The pre-defined closing motion: open pre-grasp and closed targets per DoF, and how long
-    (simulation steps of 1 ms) to drive from one to the other."""
+    """The pre-defined closing motion: open pre-grasp and closed targets per DoF, how long
+    (simulation steps of 1 ms) to drive from one to the other, and how the targets move."""
 
     open: dict[str, float]
     closed: dict[str, float]
     close_steps: int = Field(ge=0)
+    close_profile: Literal["step", "linear"] = Field(
+        "step", description="step: the servo targets jump to ``closed`` and are held (the reference "
+        "simulator's close); linear: they ramp from the grasp's DoFs to ``closed`` over ``close_steps``, so "
+        "the fingers arrive together and slowly instead of the first one striking the object")
 
 
 class ContactParams(_Model):

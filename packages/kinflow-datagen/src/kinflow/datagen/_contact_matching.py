@@ -62,7 +62,7 @@ class ContactMatchingConfig(BaseModel):
         "primitive is this far off the object (m); grasps still penetrating fully open are dropped")
     clearance_points: int = Field(4096, gt=0, description="object surface points for the clearance check")
     finger_gap: float | None = Field(
-        None, gt=0, description="after matching (and opening until ``clearance``), close each finger on its own "
+        0.0025, gt=0, description="after matching (and opening until ``clearance``), close each finger on its own "
         "along its path to q_closed until its collision primitives come this close to the object (m), so every "
         "finger starts the close next to the surface and they squeeze together instead of the first one to "
         "arrive pushing the object away (None: start where the matching left the fingers)")

@@ -46,6 +46,7 @@ class DatagenRecipe(BaseModel):
     seed: Optional[int] = None
     candidates: Optional[int] = Field(None, ge=1)
     per_placement: Optional[int] = Field(None, ge=0)
+    placement_impulse: Optional[bool] = None
     keep: Optional[int] = Field(None, ge=1)
     test_fraction: Optional[float] = Field(None, ge=0.0, le=1.0)
     quick: Optional[bool] = None
@@ -54,8 +55,8 @@ class DatagenRecipe(BaseModel):
     scenes_per_gripper: dict[str, Annotated[int, Field(ge=1)]] = {}
 
 
-RECIPE_OPTIONS = ("gripper", "scenes", "objects", "seed", "candidates", "per_placement", "keep", "test_fraction",
-                  "quick", "points", "resolution")
+RECIPE_OPTIONS = ("gripper", "scenes", "objects", "seed", "candidates", "per_placement", "placement_impulse", "keep",
+                  "test_fraction", "quick", "points", "resolution")
 assert set(DatagenRecipe.model_fields) == {*RECIPE_OPTIONS, "scenes_per_gripper"}
 
 
@@ -98,8 +99,10 @@ def datagen(
     out: Path = typer.Option(..., "-o", "--out", help="dataset folder"),
     candidates: int = typer.Option(512, min=1, help="sampled grasps per object and gripper"),
     per_placement: int = typer.Option(64, "--per-placement", min=0, help="grasps sampled per object for where it "
-                                      "lies in each scene, clear of that table and its neighbours, impulse-tested "
-                                      "beside the object's shared grasps (0: the shared grasps only)"),
+                                      "lies in each scene, clear of that table and its neighbours, placed beside "
+                                      "the object's shared grasps (0: the shared grasps only)"),
+    placement_impulse: bool = typer.Option(False, "--placement-impulse", help="impulse-test those placement grasps "
+                                           "too before the scene's lift test (folders made before this option)"),
     keep: int = typer.Option(1500, min=1, help="held grasps kept per scene and gripper"),
     test_fraction: float = typer.Option(0.1, min=0.0, max=1.0, help="fraction of scenes held out for testing"),
     quick: bool = typer.Option(False, "--quick", help="short simulations (smoke runs; not the reference protocol)"),
@@ -131,8 +134,8 @@ def datagen(
         given = {k: getattr(r, k) for k in r.model_fields_set & set(options)
                  if getattr(ctx.get_parameter_source(k), "name", None) != "COMMANDLINE"}  # the command line wins
         values = {**{k: ctx.params[k] for k in options}, **given}
-        gripper, scenes, objects, seed, candidates, per_placement, keep, test_fraction, quick, points, resolution = (
-            values[k] for k in options)
+        (gripper, scenes, objects, seed, candidates, per_placement, placement_impulse, keep, test_fraction, quick,
+         points, resolution) = (values[k] for k in options)
         per_gripper = r.scenes_per_gripper
     names = _grippers(gripper)
     if unknown := sorted(set(per_gripper) - set(names)):
@@ -151,7 +154,7 @@ def datagen(
 
         workers = max(1, (workers or default_workers()) // jobs)
     cfg = GraspDataConfig(seed=seed, candidates_per_object=candidates, placement_candidates=per_placement,
-                          keep_per_scene=keep, backend=backend,
+                          placement_impulse=placement_impulse, keep_per_scene=keep, backend=backend,
                           workers=workers, object_batch=object_batch, eval=eval_overrides)
     lay = Layout(out)
     settings = {"grippers": {n: registry.get(n).version for n in names}, "objects": objects, "seed": seed,
@@ -163,6 +166,8 @@ def datagen(
 
         if isinstance(old.get("config"), dict):  # a folder made before a field existed was made as its value here
             old["config"] = {**ADDED_FIELDS, **old["config"]}
+            if not old["config"].get("placement_candidates"):  # no placement grasps: nothing was impulse-tested
+                old["config"]["placement_impulse"] = cfg.placement_impulse
             _added_contact_fields(old)
         settings_differ(path, {k: old.get(k) for k in settings}, settings)
     lay.root.mkdir(parents=True, exist_ok=True)
@@ -236,24 +241,34 @@ def _print_info(info: dict) -> None:
 
 
 # GraspDataConfig fields added after datasets were made, with the value that reproduces those datasets
-# (a folder made before placement grasps extends with --per-placement 0)
-ADDED_FIELDS = {"placement_candidates": 0, "neighbour_clearance": 0.002}
+# (a folder made before placement grasps extends with --per-placement 0, one made while they were
+# impulse-tested with --placement-impulse)
+ADDED_FIELDS = {"placement_candidates": 0, "neighbour_clearance": 0.002, "placement_impulse": True}
 
 
 def _added_contact_fields(old: dict) -> None:
-    """``contact.seed_up_min`` (table-facing seeds of a placement search) came after datasets were
-    made: a folder whose grippers never ran a contact-matching placement search (parallel jaws, or
-    ``placement_candidates`` 0) is the same under any value and reads as today's default; one that
-    did was made with seeds everywhere (-1), so resuming it with today's default is refused."""
+    """Contact-matching fields that came after datasets were made. ``contact.finger_gap`` (the finger
+    pre-close, on by default since) acts on contact matching only: a folder of parallel jaws reads as
+    today's default under any value, a hand's folder made before it was made without (None), so
+    resuming it with today's default is refused. ``contact.seed_up_min`` (table-facing seeds of a
+    placement search): a folder whose grippers never ran a contact-matching placement search
+    (parallel jaws, or ``placement_candidates`` 0) is the same under any value and reads as today's
+    default; one that did was made with seeds everywhere (-1), so resuming it is refused too."""
     from kinflow.core import registry
 
     from ._contact_matching import ContactMatchingConfig
     from ._gripper_frame import is_parallel_jaw
 
     contact = old["config"].get("contact")
-    if not isinstance(contact, dict) or "seed_up_min" in contact:
+    if not isinstance(contact, dict):
         return
     hands = [g for g in old.get("grippers") or {} if g in registry.names() and not is_parallel_jaw(registry.get(g))]
+    if not hands:  # the finger pre-close acts on contact matching only: a jaws-only folder is today's under any value
+        contact["finger_gap"] = ContactMatchingConfig.model_fields["finger_gap"].default
+    elif "finger_gap" not in contact:  # a hand's folder made before it existed was made without it
+        contact["finger_gap"] = None
+    if "seed_up_min" in contact:
+        return
     searched = bool(old["config"].get("placement_candidates")) and bool(hands)
     contact["seed_up_min"] = -1.0 if searched else ContactMatchingConfig.model_fields["seed_up_min"].default
 

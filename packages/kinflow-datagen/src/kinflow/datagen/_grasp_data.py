@@ -45,8 +45,14 @@ class GraspDataConfig(BaseModel):
         "searches all its antipodal grasps for ones clear of the table and of the object instead")
     placement_candidates: int = Field(
         64, ge=0, description="per object and scene: grasps sampled for the object as it lies there, kept if their "
-        "pre-grasp clears that table and the objects beside it (kinematic checks), impulse-tested and placed beside "
-        "the object's shared grasps (kinflow; 0: only the shared grasps, which each placement's table mostly blocks)")
+        "pre-grasp clears that table and the objects beside it (kinematic checks), and placed beside the object's "
+        "shared grasps (kinflow; 0: only the shared grasps, which each placement's table mostly blocks)")
+    placement_impulse: bool = Field(
+        False, description="impulse-test the placement candidates (the object alone in zero gravity), as the "
+        "shared grasps are, before the scene's collision check and lift test; False: the scene's lift test, the "
+        "evaluation protocol, decides them (kinflow: a placement grasp is only ever used in its own scene, and a "
+        "light object in zero gravity is struck out of a hand's closing fingers that the table and gravity hold "
+        "in place)")
     neighbour_clearance: float = Field(
         0.002, ge=0, description="m: a placement candidate's collision primitives stay this far off the other "
         "objects' surface samples (the collision check's shifts are 2 mm)")

@@ -128,8 +128,10 @@ def placement_candidates(spec: GripperSpec, scene: SceneSpec, index: int, cfg, *
 
 def placement_grasps(spec: GripperSpec, scene: SceneSpec, cfg, *, base_dir=None, progress=None) -> tuple[GraspSet, dict]:
     """Every object's placement candidates in ``scene``, impulse-tested (the object alone, as its
-    shared grasps); the stable ones in the scene frame, and the summed yields under
-    ``placement_*`` keys (their impulse reasons under ``reasons.placement_impulse``)."""
+    shared grasps) where ``cfg.placement_impulse`` says so; the ones passed on in the scene frame,
+    and the summed yields under ``placement_*`` keys (impulse reasons under
+    ``reasons.placement_impulse``; without the test every candidate is passed on and
+    ``placement_impulse_stable`` equals ``placement_candidates``)."""
     from kinflow.eval import impulse_test
 
     from ._grasp_data import _eval_config
@@ -148,10 +150,13 @@ def placement_grasps(spec: GripperSpec, scene: SceneSpec, cfg, *, base_dir=None,
         merge_reasons(y["reasons"], cy["reasons"])
         if len(cand) == 0:
             continue
-        res = impulse_test(placed.object, spec, cand, _eval_config(cfg), backend=cfg.backend, workers=cfg.workers,
-                           base_dir=base_dir, progress=progress)
-        merge_reasons(y["reasons"], {"placement_impulse": res.counts()})
-        ok = np.flatnonzero(res.success)
+        if cfg.placement_impulse:
+            res = impulse_test(placed.object, spec, cand, _eval_config(cfg), backend=cfg.backend,
+                               workers=cfg.workers, base_dir=base_dir, progress=progress)
+            merge_reasons(y["reasons"], {"placement_impulse": res.counts()})
+            ok = np.flatnonzero(res.success)
+        else:
+            ok = np.arange(len(cand))
         y["placement_impulse_stable"] += len(ok)
         T = placed.pose.matrix()
         poses.append(np.einsum("ij,njk->nik", T, cand.poses[ok]))

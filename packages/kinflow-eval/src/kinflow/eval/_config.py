@@ -29,8 +29,9 @@ class EvalConfig(BaseModel):
 
     # -- closing motion (both dynamic protocols)
     close_steps: int | None = Field(None, ge=0, description="None: the spec's motion.close_steps")
-    close_profile: Literal["step", "linear"] = Field(
-        "step", description="step: targets jump to q_closed and are held; linear: ramp from the grasp DoFs (kinflow)")
+    close_profile: Literal["step", "linear"] | None = Field(
+        None, description="None: the spec's motion.close_profile; step: targets jump to q_closed and are held; "
+        "linear: they ramp from the grasp DoFs over the close")
 
     # -- zero-gravity impulse test (single object, no table)
     impulse_force: float = Field(100.0, ge=0, description="N, on the object's centre of mass")
@@ -84,6 +85,9 @@ class EvalConfig(BaseModel):
 
     def resolved_close_steps(self, spec) -> int:
         return spec.motion.close_steps if self.close_steps is None else self.close_steps
+
+    def resolved_close_profile(self, spec) -> str:
+        return spec.motion.close_profile if self.close_profile is None else self.close_profile
 
     @classmethod
     def quick(cls, **overrides) -> EvalConfig:

@@ -87,7 +87,8 @@ def box_between_fingers(spec: GripperSpec, *, mass: float = 0.3, at: float = 0.5
 def close_on(spec: GripperSpec, obj: ObjectSpec, pose: Pose, cfg: EvalConfig = EvalConfig(), *,
              every: int = 10, at: float = float("nan"), q=None, base_dir=None) -> CloseProbe:
     """Close from ``q`` (default ``q_open``) on ``obj`` (base at the origin) in the judge's
-    zero-gravity world; ``base_dir`` resolves the object's mesh paths."""
+    zero-gravity world, as the judge closes (``cfg``'s resolved close steps and profile; a linear
+    profile moves the targets every ``every`` steps); ``base_dir`` resolves the object's mesh paths."""
     q_start = spec.q_open if q is None else q
     model, h = scene_model(None, spec, objects=[(obj, pose)], options=sim_options(cfg, gravity=False),
                            base_dir=base_dir)
@@ -95,7 +96,10 @@ def close_on(spec: GripperSpec, obj: ObjectSpec, pose: Pose, cfg: EvalConfig = E
     g = h.gripper
     g.set_pose(model, data, np.eye(4), q_start)
     mujoco.mj_forward(model, data)
-    g.set_targets(data, spec.q_closed)
+    n_close = cfg.resolved_close_steps(spec)
+    linear = cfg.resolved_close_profile(spec) == "linear"
+    q_from, q_to = np.asarray(q_start, float), np.asarray(spec.q_closed, float)
+    g.set_targets(data, q_from if linear else q_to)
     og, gg = set(h.geom_ids[0].tolist()), set(g.geom_ids.tolist())
     obj_body = int(model.geom_bodyid[next(iter(og))])
     p0 = data.xpos[obj_body].copy()
@@ -104,7 +108,10 @@ def close_on(spec: GripperSpec, obj: ObjectSpec, pose: Pose, cfg: EvalConfig = E
     j_closed = np.asarray(kin.joint_values(np.asarray(spec.q_closed, np.float32)), float)
     deepest = final = 0.0
     finite = True
-    for _ in range(max(spec.motion.close_steps // every, 1)):
+    chunks = max(n_close // every, 1)
+    for k in range(chunks):
+        if linear:
+            g.set_targets(data, q_from + (k + 1) / chunks * (q_to - q_from))
         mujoco.mj_step(model, data, every)
         if not np.isfinite(data.qpos).all():
             finite = False

@@ -129,6 +129,7 @@ def _scatter(n: int, parts: list[tuple[np.ndarray, dict]]) -> dict[str, np.ndarr
 def _config_record(cfg: EvalConfig, spec, backend: str, **extra) -> dict:
     """The config as given plus what the run actually used."""
     return {**cfg.model_dump(mode="json"), "close_steps_resolved": cfg.resolved_close_steps(spec),
+            "close_profile_resolved": cfg.resolved_close_profile(spec),
             "noslip_iterations_used": 0 if backend == "mjx" else cfg.noslip_iterations, **extra}
 
 
@@ -200,7 +201,7 @@ def impulse_test(scene: Target, spec: GripperSpec | str, grasps: GraspSet, confi
         ``unstable``, ``object_z``; per grasp ``penetration0``, ``q_after_close``, ``decided_at``.
     """
     scene, spec, targets, cfg = _setup(scene, spec, grasps, config)
-    sched = impulse_schedule(cfg, cfg.resolved_close_steps(spec))
+    sched = impulse_schedule(cfg, cfg.resolved_close_steps(spec), cfg.resolved_close_profile(spec))
     opts = _options(cfg, backend, gravity=False)
     items = []
     for oid in dict.fromkeys(targets):
@@ -224,7 +225,7 @@ def lift_test(scene: Target, spec: GripperSpec | str, grasps: GraspSet, config: 
         GraspResults with the same info as :func:`impulse_test` plus ``object_rise`` (N,) m.
     """
     scene, spec, targets, cfg = _setup(scene, spec, grasps, config)
-    sched = lift_schedule(cfg, cfg.resolved_close_steps(spec))
+    sched = lift_schedule(cfg, cfg.resolved_close_steps(spec), cfg.resolved_close_profile(spec))
     job, model = build_job(scene, spec, options=_options(cfg, backend, gravity=True), base_dir=base_dir,
                            cylinder_segments=MJX_CYLINDER_SEGMENTS if backend == "mjx" else 0)
     items = [((job, model, grasp_batch(job, model, spec, grasps, targets)), np.arange(len(grasps)))] if len(grasps) else []

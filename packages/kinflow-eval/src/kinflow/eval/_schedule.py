@@ -87,16 +87,20 @@ class _Builder:
                         np.array([x[4] for x in r], bool), np.array([x[3] for x in r], bool), tuple(self.labels))
 
 
-def _close(b: _Builder, cfg, close_steps: int) -> None:
+def _close(b: _Builder, cfg, close_steps: int, profile: str | None) -> None:
     n = max(int(close_steps), 1)
-    alpha = 1.0 if cfg.close_profile == "step" else (lambda k: (k + 1) / n)
+    profile = profile or cfg.close_profile or "step"
+    if profile not in ("step", "linear"):
+        raise ValueError(f"close profile must be 'step' or 'linear', not {profile!r}")
+    alpha = 1.0 if profile == "step" else (lambda k: (k + 1) / n)
     b.add(n, alpha=alpha)
 
 
-def impulse_schedule(cfg, close_steps: int) -> Schedule:
-    """Close, then per direction: pulses of force (on for pulse_steps, then free_steps), settle, check."""
+def impulse_schedule(cfg, close_steps: int, close_profile: str | None = None) -> Schedule:
+    """Close, then per direction: pulses of force (on for pulse_steps, then free_steps), settle, check.
+    ``close_profile``: the gripper's (``cfg.resolved_close_profile(spec)``); None: the config's, else step."""
     b = _Builder()
-    _close(b, cfg, close_steps)
+    _close(b, cfg, close_steps, close_profile)
     b.mark("close", save=True)
     for i, d in enumerate(cfg.directions):
         f = tuple(cfg.impulse_force * np.asarray(DIRECTION_VECTORS[d], float))
@@ -113,10 +117,10 @@ def impulse_schedule(cfg, close_steps: int) -> Schedule:
     return b.build("impulse")
 
 
-def lift_schedule(cfg, close_steps: int) -> Schedule:
+def lift_schedule(cfg, close_steps: int, close_profile: str | None = None) -> Schedule:
     """Close, then raise the mocap base by lift_height along world z over lift_steps, checking contact."""
     b = _Builder()
-    _close(b, cfg, close_steps)
+    _close(b, cfg, close_steps, close_profile)
     b.mark("close")
     n, h, every = cfg.lift_steps, cfg.lift_height, cfg.lift_check_every
     for k in range(n):
