@@ -33,7 +33,9 @@ def pow2_bucket(n: int, least: int) -> int:
 class ContactMatchingConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    seeds: int = Field(64, gt=0, description="grasp regions per object (farthest-point seeds)")
+    seeds: int = Field(64, gt=0, description="grasp regions per object (farthest-point seeds; one grasp each) of "
+                       "an object's shared grasps, so at most this many candidates per object; a placement search "
+                       "draws ``table_oversample`` × its count instead")
     region_radius: float = Field(0.10, gt=0, description="targets are drawn within this distance of a seed (m)")
     target_offset: float = Field(0.02, ge=0, description="targets sit this far outside the surface (m)")
     target_draws: int = Field(16, ge=1, description="random target sets drawn per seed; the one whose normals "

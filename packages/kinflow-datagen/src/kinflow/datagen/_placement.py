@@ -98,9 +98,12 @@ def placement_candidates(spec: GripperSpec, scene: SceneSpec, index: int, cfg, *
     P = table_pose(scene, index)
     if is_parallel_jaw(spec):
         T, q = sample_antipodal(spec, visual_mesh(obj, base_dir), cfg.antipodal, seed=seed)
-    else:  # seeds where the hand can come from: the table's up direction in the object's frame is P's third row
-        T, q = sample_candidates_many(spec, [obj], cfg, seeds=[seed], base_dir=base_dir, ups=[P[0, 2, :3]],
-                                      n=n * cfg.table_oversample, pad_to=cfg.object_batch)[0]
+    else:  # seeds where the hand can come from: the table's up direction in the object's frame is P's third row;
+        # one seed per grasp drawn (contact matching gives one grasp per seed), not the shared grasps' cap
+        k = n * cfg.table_oversample
+        pcfg = cfg.model_copy(update={"contact": cfg.contact.model_copy(update={"seeds": max(cfg.contact.seeds, k)})})
+        T, q = sample_candidates_many(spec, [obj], pcfg, seeds=[seed], base_dir=base_dir, ups=[P[0, 2, :3]],
+                                      n=k, pad_to=cfg.object_batch)[0]
     sampled = len(T)
     ecfg = _eval_config(cfg)
     tol, shift = ecfg.collision_tolerance + 1e-6, ecfg.collision_shift
