@@ -357,3 +357,19 @@ def test_placement_candidates_clear_the_scene_where_shared_grasps_do_not():
     assert not y2["reasons"]["placement_impulse"]  # no impulse test: every candidate goes on to the scene
     assert y2["transferred"] == y2["placement_impulse_stable"] == y2["placement_candidates"] == y["placement_candidates"]
     assert y2["collision_free"] >= y["collision_free"] and y2["held"] > 0
+
+
+def test_a_hands_placement_search_draws_one_seed_per_grasp():
+    """A hand's placement search for N grasps draws ``table_oversample`` × N contact-matching seeds
+    (one grasp each), past the shared grasps' ``contact.seeds`` per object."""
+    from kinflow.core import ObjectSpec, PlacedObject, Pose, PrimitiveGeom, SceneSpec, TableSpec, registry
+    from kinflow.datagen._grasp_data import GraspDataConfig
+    from kinflow.datagen._placement import placement_candidates
+
+    box = ObjectSpec(id="box", source="test", primitives=[PrimitiveGeom(kind="box", size=(0.03, 0.03, 0.03))], mass=0.2)
+    scene = SceneSpec(id="s", table=TableSpec(), seed=0, objects=[PlacedObject(object=box, pose=Pose(pos=(0.0, 0.0, 0.03)))])
+    loose = {"seeds": 4, "steps": 5, "target_draws": 1, "max_error": 1.0, "max_inside": 1.0, "clearance": 0.0,
+             "finger_gap": None, "penetration_points": 16}
+    cfg = GraspDataConfig(placement_candidates=6, table_oversample=2, surface_points=2000, contact=loose, workers=1)
+    _, y = placement_candidates(registry.get("allegro"), scene, 0, cfg)
+    assert y["sampled"] == 12 > cfg.contact.seeds, y
