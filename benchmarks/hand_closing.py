@@ -29,8 +29,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from _common import machine  # noqa: E402
 
-from kinflow.core import GraspSet, Pose, SceneSpec, registry  # noqa: E402
-from kinflow.datagen._grasp_data import GraspDataConfig  # noqa: E402
+from kinflow.core import Pose, SceneSpec, registry  # noqa: E402
+from kinflow.datagen._grasp_data import GraspDataConfig, to_scene  # noqa: E402
 from kinflow.datagen._placement import placement_candidates  # noqa: E402
 from kinflow.eval import EvalConfig, collision_check, impulse_test, lift_test  # noqa: E402
 from kinflow.eval._probe import close_on  # noqa: E402
@@ -112,9 +112,7 @@ def main():
                     if r != "held":
                         losses[r] = losses.get(r, 0) + c
                 if name == "default" and a.lift:
-                    T = placed.pose.matrix()
-                    gs = GraspSet(spec.name, np.einsum("ij,njk->nik", T, cand.poses), cand.dofs,
-                                  [placed.object.id] * len(cand), gripper_version=spec.version, scene_id=scene.id)
+                    gs = to_scene(scene, {placed.object.id: cand})
                     free = np.flatnonzero(collision_check(scene, spec, gs, ecfg, workers=a.workers,
                                                           base_dir=root / "scenes").success)
                     n_free += len(free)
