@@ -149,6 +149,10 @@ def test_a_bad_recipe_is_one_error_naming_the_file_and_the_field(cli, tmp_path):
              "table.toml": ('gripper = "franka"\n[scenes_per_gripper]\nshadow = 3\n',
                             r"table.toml: field 'scenes_per_gripper.shadow': not one of this run's grippers \(franka\)"),
              "count.toml": ("[scenes_per_gripper]\nfranka = -1\n", r"count.toml: field 'scenes_per_gripper.franka': Input should be"),
+             "placement.toml": ('gripper = "franka"\n[per_placement_per_gripper]\nallegro = 64\n',
+                                r"placement.toml: field 'per_placement_per_gripper.allegro': not one of this run's grippers"),
+             "negative.toml": ("[per_placement_per_gripper]\nfranka = -1\n",
+                               r"negative.toml: field 'per_placement_per_gripper.franka': Input should be"),
              "syntax.toml": ("seed = = 3\n", r"syntax.toml: not valid TOML")}
     for name, (text, message) in cases.items():
         (tmp_path / name).write_text(text)
@@ -157,6 +161,24 @@ def test_a_bad_recipe_is_one_error_naming_the_file_and_the_field(cli, tmp_path):
     with pytest.raises(KinflowError, match="missing.toml: recipe file not found"):
         cli("datagen", "--recipe", str(tmp_path / "missing.toml"), "-o", str(out))
     assert not out.exists()
+
+
+def test_the_training_set_recipe_reads_and_names_built_in_grippers():
+    """configs/training-set.toml, the shipped models' recipe: it validates, and its per-gripper tables
+    name only built-in grippers (a plugin's hand gets the recipe's defaults, so a user without the
+    plugin can still run it)."""
+    from pathlib import Path
+
+    from kinflow.datagen._data_commands import PER_GRIPPER_TABLES, load_recipe
+    from kinflow.grippers import BUILTIN
+
+    path = Path(__file__).resolve().parents[3] / "configs" / "training-set.toml"
+    if not path.is_file():
+        pytest.skip(f"{path} is not in this checkout")
+    r = load_recipe(path)
+    assert r.gripper == "all" and r.per_placement > 0
+    for table in PER_GRIPPER_TABLES:
+        assert set(getattr(r, table)) <= set(BUILTIN), table
 
 
 def _picture(path) -> np.ndarray:

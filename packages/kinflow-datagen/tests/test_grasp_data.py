@@ -233,24 +233,33 @@ def test_object_units_in_groups_write_each_objects_own_file(reference_dataset, t
 def test_units_in_parallel_processes_give_the_same_dataset(reference_dataset, tmp_path):
     """--jobs 2: two units at a time, each in a spawned process; every file equals the one-by-one run's.
     The options come from a recipe file (the command line's --seed wins over its seed) that adds a
-    second gripper on the first scene only: the first gripper's files are still the reference's."""
+    second gripper on the first scene only, with placement grasps of its own: the first gripper's
+    files are still the reference's; the folder resumes only with that gripper's placement count."""
     recipe = tmp_path / "recipe.toml"
     recipe.write_text('gripper = "franka,viperx"\nscenes = 2\nquick = true\ncandidates = 12\nresolution = 96\n'
                       'points = 2000\nseed = 99\nkeep = 1500\ntest_fraction = 0.1\nper_placement = 0\n'
-                      '[scenes_per_gripper]\nviperx = 1\n')
+                      '[scenes_per_gripper]\nviperx = 1\n[per_placement_per_gripper]\nviperx = 4\nfranka = 0\n')
     root = tmp_path / "data"
     kinflow("datagen", "--recipe", str(recipe), "--seed", "3", "-o", str(root), "--jobs", "2")
     got, ref = content(root), content(reference_dataset)
     assert {k: v for k, v in got.items() if "viperx" not in k and k not in ("datagen.json", "manifest.json")} == \
         {k: v for k, v in ref.items() if k not in ("datagen.json", "manifest.json")}
     assert got["datagen.json"] == {**ref["datagen.json"], "grippers": {**ref["datagen.json"]["grippers"],
-                                                                         "viperx": got["datagen.json"]["grippers"]["viperx"]}}
+                                                                         "viperx": got["datagen.json"]["grippers"]["viperx"]},
+                                   "per_placement_per_gripper": {"viperx": 4}}
     info = Dataset(root).info()["grippers"]
     assert (info["franka"]["scenes"], info["viperx"]["scenes"]) == (2, 1)
     first, second = Dataset(root).scene_ids()
     assert (root / "grasps" / first / "viperx.npz").is_file() and not (root / "grasps" / second / "viperx.npz").exists()
     first_objects = {p.object.id for p in Dataset(root).scene(first).objects}
     assert {p.parent.name for p in (root / "objects").glob("*/viperx.npz")} == first_objects
+    assert got[f"grasps/{first}/viperx.json"]["placement_sampled"] > 0  # its own count, not per_placement's 0
+    assert all(v.get("placement_sampled", 0) == 0 for k, v in got.items() if k.endswith("franka.json"))
+    (root / "manifest.json").unlink()
+    recipe.write_text(recipe.read_text().replace("viperx = 4", "viperx = 8"))
+    r = kinflow("datagen", "--recipe", str(recipe), "--seed", "3", "-o", str(root), check=False)
+    assert r.returncode != 0 and "per_placement_per_gripper.viperx 4 -> 8" in r.stderr + r.stdout, r.stderr
+    assert not (root / "manifest.json").exists()
 
 
 @pytest.mark.slow

@@ -271,7 +271,7 @@ def test_fingers_close_until_next_to_the_object():
     stops just before it comes within the gap — the last step it took keeps the gap, one more would
     not (or it ends closed, touching nothing); the other DoFs and the pose stay as they were."""
     from kinflow.core import collision_model
-    from kinflow.datagen._contact_matching import _primitive_clearance_fn, close_fingers_until, finger_groups
+    from kinflow.datagen._contact_matching import close_fingers_until, finger_groups
     import jax.numpy as jnp
 
     spec = registry.get("allegro")
@@ -283,8 +283,9 @@ def test_fingers_close_until_next_to_the_object():
     q0 = np.asarray(spec.q_open, float)[None]
     gap, steps = 0.003, 20
     q = close_fingers_until(spec, T[None], q0, p, gap, steps=steps)
-    sd = lambda qq: np.asarray(_primitive_clearance_fn(spec)(jnp.asarray(T[None], jnp.float32),  # noqa: E731
-                                                            jnp.asarray(qq, jnp.float32), jnp.asarray(p, jnp.float32)))[0]
+    cm = collision_model(spec)  # the signed distances of kinflow-core, point by point
+    sd = lambda qq: np.asarray(cm.signed_distance(jnp.asarray(T, jnp.float32), jnp.asarray(qq[0], jnp.float32),  # noqa: E731
+                                                  jnp.asarray(p, jnp.float32))).min(axis=0)
     closed, moved = np.asarray(spec.q_closed, float), 0
     for d, prims in finger_groups(spec):
         frac = (q[0, d] - q0[0, d]) / np.where(np.abs(closed[d] - q0[0, d]) > 1e-9, closed[d] - q0[0, d], 1.0)
@@ -298,3 +299,35 @@ def test_fingers_close_until_next_to_the_object():
             moved += f > 0
     assert moved >= 2  # most fingers closed part of the way onto the box
     assert collision_model(spec).n > 0
+
+
+@pytest.mark.parametrize("name", ["allegro", "franka"])
+def test_clearance_checks_equal_the_point_by_point_distances(name):
+    """The clearance kernels (each primitive against the points; the two-pass threshold test over a
+    farthest-point cover) give kinflow-core's signed distances, point by point, for grasps around a
+    mesh: every distance to 1e-5 m and every near / clear decision whose distance is not within
+    1e-5 m of the threshold."""
+    import jax.numpy as jnp
+
+    from kinflow.core import collision_model
+    from kinflow.datagen._contact_matching import primitive_clearances, primitive_near
+
+    spec = registry.get(name)
+    cm = collision_model(spec)
+    rng = np.random.default_rng(3)
+    mesh = trimesh.creation.capsule(height=0.08, radius=0.03)
+    p, _ = surface_samples(mesh, 4096, rng)
+    n = 48
+    T = np.tile(np.eye(4), (n, 1, 1))
+    T[:, :3, :3] = trimesh.transformations.random_rotation_matrix(rng.random(3))[:3, :3]
+    T[:, :3, 3] = -contact_centroids(spec, np.asarray(spec.q_open, float)).mean(0) @ T[0, :3, :3].T \
+        + rng.normal(0, 0.03, (n, 3))
+    q = rng.uniform(spec.lower, spec.upper, (n, spec.n_dofs))
+    ref = np.stack([np.asarray(cm.signed_distance(jnp.asarray(T[i], jnp.float32), jnp.asarray(q[i], jnp.float32),
+                                                  jnp.asarray(p, jnp.float32))).min(axis=0) for i in range(n)])
+    assert np.abs(primitive_clearances(spec, T, q, p) - ref).max() < 1e-5
+    for thr in (0.0025, 0.01, 0.03):
+        got = primitive_near(spec, T, q, p, thr)
+        sure = np.abs(ref - thr) > 1e-5
+        assert (got == (ref < thr))[sure].all()
+        assert 0 < (ref < thr).mean() < 1  # the grasps are neither all clear nor all near

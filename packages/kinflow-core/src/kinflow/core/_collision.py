@@ -52,7 +52,9 @@ class CollisionModel:
 
         def of_kind(k, idx=None):  # points in the frames of the primitives ``idx`` (all: None), one kind
             R_, t_, s_ = (Rs, ts, size) if idx is None else (Rs[idx], ts[idx], size[idx])
-            return _distance(k, jnp.einsum("pji,npj->npi", R_, points[:, None, :] - t_[None]), s_)
+            # (p - t) R as p R - t R: one (N, 3) x (3, 3P) product, not a (N, P, 3) difference first
+            local = jnp.einsum("nj,pji->npi", points, R_) - jnp.einsum("pj,pji->pi", t_, R_)[None]
+            return _distance(k, local, s_)
 
         if len(kinds) == 0:
             return jnp.zeros((points.shape[0], 0), Rs.dtype)

@@ -450,7 +450,7 @@ def open_until_clear(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray
             break
         s = k / steps
         q = (1 - s) * q_grasp[rem] + s * q_open
-        new = clearances(spec, T[rem], q, points) >= clearance
+        new = ~primitive_near(spec, T[rem], q, points, clearance).any(axis=1)
         out[rem[new]] = q[new]
         chosen[rem[new]] = k
     keep = np.flatnonzero(chosen >= 0)
@@ -506,12 +506,12 @@ def close_fingers_until(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndar
     fr = np.arange(steps + 1) / steps
     qs = (q[:, None] + fr[None, :, None] * delta[:, None]).reshape(-1, spec.n_dofs)  # every fraction of every grasp
     Ts = np.repeat(np.asarray(T_obj_base), steps + 1, axis=0)
-    sd = primitive_clearances(spec, Ts, qs, points).reshape(n, steps + 1, -1)
+    close = primitive_near(spec, Ts, qs, points, gap).reshape(n, steps + 1, -1)
     out = q.copy()
     for d, prims in groups:
         if len(d) == 0 or len(prims) == 0:
             continue
-        near = sd[:, :, prims].min(-1) < gap  # (N, S+1)
+        near = close[:, :, prims].any(-1)  # (N, S+1)
         first = np.where(near.any(1), near.argmax(1), steps + 1)  # the first fraction that comes too close
         k = np.maximum(first - 1, 0)
         out[:, d] = q[:, d] + fr[k][:, None] * delta[:, d]
@@ -521,20 +521,131 @@ def close_fingers_until(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndar
 def primitive_clearances(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, points: np.ndarray,
                          block: int = 1024) -> np.ndarray:
     """(N, P) smallest signed distance (m) of each grasp's every collision primitive to ``points``
-    (M, 3), in power-of-two batches (few compiled sizes)."""
+    (M, 3): the primitives' frames in one batched call, then each kind's distances over the points
+    for (grasp, primitive) pairs in power-of-two blocks (few compiled sizes)."""
     n, n_prim = len(T_obj_base), collision_model(spec).n
-    out = np.empty((n, n_prim))
     if n == 0 or n_prim == 0:
-        return out
-    fn = _primitive_clearance_fn(spec)
-    P = jnp.asarray(points, jnp.float32)
+        return np.empty((n, n_prim))
+    R, t = primitive_frames(spec, T_obj_base, dofs, block)
+    return pair_clearances(spec, R.reshape(-1, 3, 3), t.reshape(-1, 3), np.tile(np.arange(n_prim), n),
+                           points).reshape(n, n_prim)
+
+
+def primitive_frames(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray,
+                     block: int = 1024) -> tuple[np.ndarray, np.ndarray]:
+    """(N, P, 3, 3) rotations and (N, P, 3) centres of each grasp's collision primitives, object frame."""
+    n, n_prim = len(T_obj_base), collision_model(spec).n
+    R, t = np.empty((n, n_prim, 3, 3), np.float32), np.empty((n, n_prim, 3), np.float32)
+    fn = _frames_fn(spec)
     T = np.asarray(T_obj_base, np.float32)
     q = np.asarray(dofs, np.float32)
     for a in range(0, n, block):
         idx = np.arange(a, min(a + block, n))
         pad = idx[np.minimum(np.arange(pow2_bucket(len(idx), 16)), len(idx) - 1)]
-        out[idx] = np.asarray(fn(jnp.asarray(T[pad]), jnp.asarray(q[pad]), P))[: len(idx)]
+        r_, t_ = fn(jnp.asarray(T[pad]), jnp.asarray(q[pad]))
+        R[idx], t[idx] = np.asarray(r_)[: len(idx)], np.asarray(t_)[: len(idx)]
+    return R, t
+
+
+def pair_clearances(spec: GripperSpec, R: np.ndarray, t: np.ndarray, prim: np.ndarray, points: np.ndarray,
+                    block: int = 256) -> np.ndarray:
+    """(K,) smallest signed distance (m) to ``points`` (M, 3) of K primitives of ``spec``, primitive
+    ``prim[k]`` placed at rotation ``R[k]`` and centre ``t[k]`` (the frame of the points)."""
+    cm = collision_model(spec)
+    kind, size = np.asarray(cm.kind)[prim], np.asarray(cm.size, np.float32)[prim]
+    out = np.empty(len(prim))
+    P = jnp.asarray(points, jnp.float32)
+    for k in np.unique(kind):
+        sel = np.flatnonzero(kind == k)
+        fn = _kind_clearance_fn(int(k))
+        for a in range(0, len(sel), block):
+            idx = sel[a : a + block]
+            pad = idx[np.minimum(np.arange(pow2_bucket(len(idx), 16)), len(idx) - 1)]
+            out[idx] = np.asarray(fn(jnp.asarray(R[pad]), jnp.asarray(t[pad]), jnp.asarray(size[pad]), P))[: len(idx)]
     return out
+
+
+def _frames_fn(spec: GripperSpec):
+    """Jitted (T (N,4,4), q (N,D)) → the primitives' frames in T's frame, built once per spec."""
+
+    def build():
+        cm = collision_model(spec)
+
+        def one(T, q):
+            R, t = cm.geom_frames(q)
+            return T[:3, :3] @ R, jnp.einsum("ij,pj->pi", T[:3, :3], t) + T[:3, 3]
+
+        return jax.jit(jax.vmap(one))
+
+    return spec.cached("primitive_frames_fn", build)
+
+
+@functools.cache
+def _kind_clearance_fn(kind: int):
+    """Jitted (R (K,3,3), t (K,3), size (K,3), points (M,3)) → (K,) smallest signed distance of
+    each of K primitives of one kind to the points (the formulas of ``CollisionModel``)."""
+    from kinflow.core._collision import _distance
+
+    def fn(R, t, size, P):
+        local = jnp.einsum("mj,kji->kmi", P, R) - jnp.einsum("kj,kji->ki", t, R)[:, None, :]  # (K, M, 3)
+        return jnp.min(_distance(kind, jnp.swapaxes(local, 0, 1), size), axis=0)
+
+    return jax.jit(fn)
+
+
+COVER_POINTS = 256  # farthest-point subset of a point set for the first pass of a threshold test
+
+
+_COVERS: dict[tuple, tuple[np.ndarray, float]] = {}
+
+
+def _cover(points: np.ndarray, k: int) -> tuple[np.ndarray, float]:
+    """Indices of ``k`` farthest-point samples of ``points`` and their covering radius: every point
+    lies within that distance of one of them (kept for the last few point sets: a search checks
+    one set many times)."""
+    import hashlib
+
+    key = (points.shape, k, hashlib.sha1(np.ascontiguousarray(points).tobytes()).hexdigest())
+    if key not in _COVERS:
+        if len(_COVERS) >= 8:
+            _COVERS.pop(next(iter(_COVERS)))
+        _COVERS[key] = _cover_of(points, k)
+    return _COVERS[key]
+
+
+def _cover_of(points: np.ndarray, k: int) -> tuple[np.ndarray, float]:
+    idx = _fps_np(points, k)
+    d = np.full(len(points), np.inf)
+    for c in np.array_split(idx, max(1, len(idx) // 64)):  # nearest sample of every point, in blocks
+        d = np.minimum(d, np.sqrt(((points[:, None, :] - points[c][None]) ** 2).sum(-1)).min(axis=1))
+    return idx, float(d.max())
+
+
+def primitive_near(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, points: np.ndarray,
+                   threshold: float, *, cover: int = COVER_POINTS) -> np.ndarray:
+    """(N, P) whether each grasp's every collision primitive comes closer than ``threshold`` (m) to
+    ``points`` (M, 3): ``primitive_clearances(...) < threshold``, decided in two passes.
+
+    A signed distance to a box, sphere or capsule changes by at most the distance a point moves, so
+    against ``cover`` farthest-point samples of the points (covering radius r) a primitive's
+    smallest distance d satisfies d − r ≤ the true one ≤ d. Only the primitives with d between the
+    threshold and the threshold + r are measured against every point; the rest are decided by the
+    samples alone (the same decisions, up to float32 rounding)."""
+    n, n_prim = len(T_obj_base), collision_model(spec).n
+    points = np.asarray(points, np.float32)
+    if n == 0 or n_prim == 0:
+        return np.zeros((n, n_prim), bool)
+    if len(points) <= 4 * cover:
+        return primitive_clearances(spec, T_obj_base, dofs, points) < threshold
+    idx, r = _cover(points.astype(np.float64), cover)
+    R, t = primitive_frames(spec, T_obj_base, dofs)
+    R, t, prim = R.reshape(-1, 3, 3), t.reshape(-1, 3), np.tile(np.arange(n_prim), n)
+    d = pair_clearances(spec, R, t, prim, points[idx])
+    near = d < threshold
+    unsure = np.flatnonzero(~near & (d - r - 1e-6 < threshold))
+    if len(unsure):
+        near[unsure] = pair_clearances(spec, R[unsure], t[unsure], prim[unsure], points) < threshold
+    return near.reshape(n, n_prim)
 
 
 def clearances(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, points: np.ndarray,
@@ -544,14 +655,3 @@ def clearances(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, poin
     if collision_model(spec).n == 0:
         return np.full(len(T_obj_base), np.inf)
     return primitive_clearances(spec, T_obj_base, dofs, points, block).min(axis=1, initial=np.inf)
-
-
-def _primitive_clearance_fn(spec: GripperSpec):
-    """Jitted (T (N,4,4), q (N,D), points (M,3)) → (N, P) each primitive's smallest signed distance,
-    built once per spec."""
-
-    def build():
-        cm = collision_model(spec)
-        return jax.jit(jax.vmap(lambda T, q, P: jnp.min(cm.signed_distance(T, q, P), axis=0), in_axes=(0, 0, None)))
-
-    return spec.cached("primitive_clearance_fn", build)

@@ -36,8 +36,10 @@ def _grippers(arg: str) -> list[str]:
 
 class DatagenRecipe(BaseModel):
     """A dataset's recipe in a TOML file: any of ``kinflow datagen``'s data options (``per_placement``
-    for ``--per-placement``, ...) and a ``[scenes_per_gripper]`` table (a gripper's own scene count;
-    ``scenes`` is every other's, and stage 1 makes as many scenes as the largest count)."""
+    for ``--per-placement``, ...), a ``[scenes_per_gripper]`` table (a gripper's own scene count;
+    ``scenes`` is every other's, and stage 1 makes as many scenes as the largest count) and a
+    ``[per_placement_per_gripper]`` table (a gripper's own placement grasps per object and scene;
+    ``per_placement`` is every other's)."""
 
     model_config = ConfigDict(extra="forbid")
     gripper: Optional[str] = None
@@ -53,11 +55,13 @@ class DatagenRecipe(BaseModel):
     points: Optional[int] = Field(None, ge=1)
     resolution: Optional[int] = Field(None, ge=16)
     scenes_per_gripper: dict[str, Annotated[int, Field(ge=1)]] = {}
+    per_placement_per_gripper: dict[str, Annotated[int, Field(ge=0)]] = {}
 
 
 RECIPE_OPTIONS = ("gripper", "scenes", "objects", "seed", "candidates", "per_placement", "placement_impulse", "keep",
                   "test_fraction", "quick", "points", "resolution")
-assert set(DatagenRecipe.model_fields) == {*RECIPE_OPTIONS, "scenes_per_gripper"}
+PER_GRIPPER_TABLES = ("scenes_per_gripper", "per_placement_per_gripper")
+assert set(DatagenRecipe.model_fields) == {*RECIPE_OPTIONS, *PER_GRIPPER_TABLES}
 
 
 def load_recipe(path: Path) -> DatagenRecipe:
@@ -128,6 +132,7 @@ def datagen(
     if ray and jobs > 1:
         raise typer.BadParameter("--jobs and --ray both say how units run: give one of them", param_hint="--jobs")
     per_gripper: dict[str, int] = {}
+    placement_of: dict[str, int] = {}
     if recipe is not None:
         r = load_recipe(recipe)
         options = RECIPE_OPTIONS  # the command's own parameter names, in the order unpacked below
@@ -137,9 +142,12 @@ def datagen(
         (gripper, scenes, objects, seed, candidates, per_placement, placement_impulse, keep, test_fraction, quick,
          points, resolution) = (values[k] for k in options)
         per_gripper = r.scenes_per_gripper
+        if getattr(ctx.get_parameter_source("per_placement"), "name", None) != "COMMANDLINE":
+            placement_of = r.per_placement_per_gripper  # --per-placement given here is every gripper's
     names = _grippers(gripper)
-    if unknown := sorted(set(per_gripper) - set(names)):
-        raise DatagenError(f"{recipe}: field 'scenes_per_gripper.{unknown[0]}': not one of this run's grippers ({', '.join(names)})")
+    for table in PER_GRIPPER_TABLES:
+        if recipe is not None and (unknown := sorted(set(getattr(r, table)) - set(names))):
+            raise DatagenError(f"{recipe}: field '{table}.{unknown[0]}': not one of this run's grippers ({', '.join(names)})")
     counts = {g: per_gripper.get(g, scenes) for g in names}  # scenes per gripper: its prefix of the scene list
     scenes = max(counts.values())
     eval_overrides = {}
@@ -158,10 +166,13 @@ def datagen(
                           workers=workers, object_batch=object_batch, eval=eval_overrides)
     lay = Layout(out)
     settings = {"grippers": {n: registry.get(n).version for n in names}, "objects": objects, "seed": seed,
-                "config": cfg.model_dump(mode="json", exclude={"workers"}), "points": points, "resolution": resolution}
+                "config": cfg.model_dump(mode="json", exclude={"workers"}), "points": points, "resolution": resolution,
+                # placement grasps per object of the grippers whose count is not config.placement_candidates
+                "per_placement_per_gripper": {g: v for g, v in sorted(placement_of.items()) if v != per_placement}}
     path = lay.root / "datagen.json"
     if path.is_file():
         old = json.loads(path.read_text())
+        old.setdefault("per_placement_per_gripper", {})  # a folder made before the table: every gripper alike
         from ._commands import settings_differ
 
         if isinstance(old.get("config"), dict):  # a folder made before a field existed was made as its value here
@@ -212,8 +223,11 @@ def datagen(
                           reasons=y["reasons"])
             bar.advance(t_obj if stage == "object" else t_scene)
 
-        for n in sorted(set(counts.values()), reverse=True):  # grippers of one scene count share a call
-            run_units(out, scene_list[:n], [g for g in names if counts[g] == n], cfg, base_dir=lay.scenes_dir,
+        placements = {g: settings["per_placement_per_gripper"].get(g, per_placement) for g in names}
+        for n, k in sorted({(counts[g], placements[g]) for g in names}, reverse=True):
+            # grippers of one scene count and one placement count share a call
+            run_units(out, scene_list[:n], [g for g in names if (counts[g], placements[g]) == (n, k)],
+                      cfg.model_copy(update={"placement_candidates": k}), base_dir=lay.scenes_dir,
                       on_unit=on_unit, map_fn=mapper)
         manifest = write_manifest(out, config=settings, grippers=settings["grippers"], test_fraction=test_fraction,
                                   scenes=[s.id for s in scene_list[: max(counts.values())]])

@@ -14,7 +14,7 @@ import numpy as np
 from kinflow.core import GraspSet, GripperSpec, SceneSpec
 
 from ._antipodal import sample_antipodal, surface_samples
-from ._contact_matching import clearances
+from ._contact_matching import primitive_near
 from ._geometry import visual_mesh
 from ._gripper_frame import is_parallel_jaw
 
@@ -47,9 +47,6 @@ def table_pose(scene: SceneSpec, index: int) -> np.ndarray:
     return T[None]
 
 
-COARSE = 512  # points of the cheap first pass of a clearance check
-
-
 def clear_of(spec, T, q, checks: list[tuple[np.ndarray, float]], need: int, rng):
     """Sorted indices of up to ``need`` grasps whose collision primitives stay ``clearance`` off
     each point set of ``checks``, checked in a random order block by block (4 × ``need``, at most
@@ -64,10 +61,7 @@ def clear_of(spec, T, q, checks: list[tuple[np.ndarray, float]], need: int, rng)
             if len(points) == 0 or len(idx) == 0:
                 continue
             n0 = len(idx)
-            if len(points) >= 8 * COARSE:  # a grasp near a subset of the points is near the set: drop it cheaply first
-                idx = idx[clearances(spec, T[idx], q[idx], points[:: len(points) // COARSE]) >= clearance]
-            if len(idx):
-                idx = idx[clearances(spec, T[idx], q[idx], points) >= clearance]
+            idx = idx[~primitive_near(spec, T[idx], q[idx], points, clearance).any(axis=1)]
             lost[k] += n0 - len(idx)
         found.append(idx)
         if sum(len(f) for f in found) >= need:
