@@ -41,20 +41,22 @@ class CollisionModel:
         t = jnp.einsum("pij,pj->pi", R_l[self.link], self.T_link_geom[:, :3, 3].astype(dt)) + t_l[self.link]
         return R, t
 
+    def scene_frames(self, T_scene_base: Float[Array, "4 4"], q: Float[Array, "dof"]
+                     ) -> tuple[Float[Array, "P 3 3"], Float[Array, "P 3"]]:
+        """Primitive frames in the scene frame (the gripper base at ``T_scene_base``)."""
+        R, t = self.geom_frames(q)
+        return T_scene_base[:3, :3] @ R, jnp.einsum("ij,pj->pi", T_scene_base[:3, :3], t) + T_scene_base[:3, 3]
+
     def signed_distance(self, T_scene_base: Float[Array, "4 4"], q: Float[Array, "dof"],
                         points: Float[Array, "N 3"]) -> Float[Array, "N P"]:
         """Signed distance (m) of each scene point to each primitive (negative inside)."""
-        R, t = self.geom_frames(q)
-        Rs = T_scene_base[:3, :3] @ R  # (P, 3, 3)
-        ts = jnp.einsum("ij,pj->pi", T_scene_base[:3, :3], t) + T_scene_base[:3, 3]
+        Rs, ts = self.scene_frames(T_scene_base, q)  # (P, 3, 3), (P, 3)
         size = jnp.asarray(self.size.astype(Rs.dtype))
         kinds = np.asarray(self.kind)
 
         def of_kind(k, idx=None):  # points in the frames of the primitives ``idx`` (all: None), one kind
             R_, t_, s_ = (Rs, ts, size) if idx is None else (Rs[idx], ts[idx], size[idx])
-            # (p - t) R as p R - t R: one (N, 3) x (3, 3P) product, not a (N, P, 3) difference first
-            local = jnp.einsum("nj,pji->npi", points, R_) - jnp.einsum("pj,pji->pi", t_, R_)[None]
-            return _distance(k, local, s_)
+            return _distance(k, points_in_frames(points, R_, t_), s_)
 
         if len(kinds) == 0:
             return jnp.zeros((points.shape[0], 0), Rs.dtype)
@@ -91,6 +93,13 @@ class CollisionModel:
         if mask is not None:
             depth = depth * mask
         return jnp.sum(depth**2)
+
+
+def points_in_frames(points, R, t):
+    """(N, P, 3) the points (N, 3) in each of P frames (rotation R (P, 3, 3), origin t (P, 3)):
+    (p − t) R computed as p R − t R, one (N, 3) × (3, 3P) product instead of an (N, P, 3)
+    difference first."""
+    return jnp.einsum("nj,pji->npi", points, R) - jnp.einsum("pj,pji->pi", t, R)[None]
 
 
 def _safe_norm(x):

@@ -9,6 +9,7 @@ opposing the surface, within joint limits and without penetrating the object.
 from __future__ import annotations
 
 import functools
+import hashlib
 import itertools
 from typing import Literal
 
@@ -568,27 +569,17 @@ def pair_clearances(spec: GripperSpec, R: np.ndarray, t: np.ndarray, prim: np.nd
 def _frames_fn(spec: GripperSpec):
     """Jitted (T (N,4,4), q (N,D)) → the primitives' frames in T's frame, built once per spec."""
 
-    def build():
-        cm = collision_model(spec)
-
-        def one(T, q):
-            R, t = cm.geom_frames(q)
-            return T[:3, :3] @ R, jnp.einsum("ij,pj->pi", T[:3, :3], t) + T[:3, 3]
-
-        return jax.jit(jax.vmap(one))
-
-    return spec.cached("primitive_frames_fn", build)
+    return spec.cached("primitive_frames_fn", lambda: jax.jit(jax.vmap(collision_model(spec).scene_frames)))
 
 
 @functools.cache
 def _kind_clearance_fn(kind: int):
     """Jitted (R (K,3,3), t (K,3), size (K,3), points (M,3)) → (K,) smallest signed distance of
     each of K primitives of one kind to the points (the formulas of ``CollisionModel``)."""
-    from kinflow.core._collision import _distance
+    from kinflow.core._collision import _distance, points_in_frames
 
     def fn(R, t, size, P):
-        local = jnp.einsum("mj,kji->kmi", P, R) - jnp.einsum("kj,kji->ki", t, R)[:, None, :]  # (K, M, 3)
-        return jnp.min(_distance(kind, jnp.swapaxes(local, 0, 1), size), axis=0)
+        return jnp.min(_distance(kind, points_in_frames(P, R, t), size), axis=0)
 
     return jax.jit(fn)
 
@@ -603,8 +594,6 @@ def _cover(points: np.ndarray, k: int) -> tuple[np.ndarray, float]:
     """Indices of ``k`` farthest-point samples of ``points`` and their covering radius: every point
     lies within that distance of one of them (kept for the last few point sets: a search checks
     one set many times)."""
-    import hashlib
-
     key = (points.shape, k, hashlib.sha1(np.ascontiguousarray(points).tobytes()).hexdigest())
     if key not in _COVERS:
         if len(_COVERS) >= 8:
@@ -646,12 +635,3 @@ def primitive_near(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, 
     if len(unsure):
         near[unsure] = pair_clearances(spec, R[unsure], t[unsure], prim[unsure], points) < threshold
     return near.reshape(n, n_prim)
-
-
-def clearances(spec: GripperSpec, T_obj_base: np.ndarray, dofs: np.ndarray, points: np.ndarray,
-               block: int = 1024) -> np.ndarray:
-    """(N,) smallest signed distance (m) of each grasp's collision primitives to ``points`` (M, 3);
-    +inf for a gripper without collision geometry."""
-    if collision_model(spec).n == 0:
-        return np.full(len(T_obj_base), np.inf)
-    return primitive_clearances(spec, T_obj_base, dofs, points, block).min(axis=1, initial=np.inf)
