@@ -3,9 +3,13 @@ the finger pre-close (``close_fingers_until``: every finger stepped towards its 
 comes within ``finger_gap`` of the object) and the open-until-clear check, on a scene's objects,
 timed against a point-by-point baseline in the same process: kinflow-core's
 ``CollisionModel.signed_distance`` of every primitive to every surface point (what both checks
-computed before the two-pass test). Also checks that the decisions are the same.
+computed before the two-pass test). Also checks that the decisions are the same. With
+``--signed-distance``: kinflow-core's signed distances (forward, and with their gradient, as the
+contact-matching penetration term uses them) against the formula before, points moved into each
+primitive's frame as (p − t) R, in the same process.
 
 Run: python benchmarks/clearance.py --data FOLDER [--gripper allegro] [--scene 0] [--grasps 256]
+     python benchmarks/clearance.py --signed-distance [--gripper allegro] [--grasps 256]
 FOLDER: a kinflow dataset (or `kinflow datagen` output) whose scenes/ holds the scene files. The
 grasps are contact-matching candidates of each object (as the placement search samples them).
 """
@@ -75,13 +79,58 @@ def timed(fn, *args):
     return out, time.perf_counter() - t
 
 
+def signed_distance_table(name: str, n: int, repeats: int = 5):
+    from kinflow.core import _collision as C
+
+    spec = registry.get(name)
+    cm = collision_model(spec)
+    rng = np.random.default_rng(0)
+    T = np.tile(np.eye(4, dtype=np.float32), (n, 1, 1))
+    T[:, :3, 3] = rng.normal(0, 0.05, (n, 3))
+    q = np.tile(np.asarray(spec.q_open, np.float32), (n, 1))
+    P = jnp.asarray(rng.normal(0, 0.05, (256, 3)).astype(np.float32))
+    new = C.points_in_frames
+
+    def before(points, R, t):
+        return jnp.einsum("pji,npj->npi", R, points[:, None, :] - t[None])
+
+    def fns():
+        fwd = jax.jit(jax.vmap(lambda T, q, P: cm.penetration_cost(T, q, P), in_axes=(0, 0, None)))
+        grad = jax.jit(jax.vmap(jax.grad(lambda q, T, P: cm.penetration_cost(T, q, P)), in_axes=(0, 0, None)))
+        return (("forward", fwd, (T, q, P)), ("with gradient", grad, (q, T, P)))
+
+    times = {}
+    for label, formula in (("before", before), ("one product", new)):
+        C.points_in_frames = formula
+        try:
+            for what, fn, args in fns():
+                jax.block_until_ready(fn(*args))
+                t0 = time.perf_counter()
+                for _ in range(repeats):
+                    out = jax.block_until_ready(fn(*args))
+                times[label, what] = ((time.perf_counter() - t0) / repeats, np.asarray(out))
+        finally:
+            C.points_in_frames = new
+    print(f"{name}: penetration cost of {n} grasps x 256 points, {cm.n} primitives; {machine()}")
+    print("| | before | one product | ratio | max difference |")
+    print("|---|---:|---:|---:|---:|")
+    for what in ("forward", "with gradient"):
+        (a, x), (b, y) = times["before", what], times["one product", what]
+        print(f"| {what} | {a * 1e3:.0f} ms | {b * 1e3:.0f} ms | {a / b:.1f}x | {np.abs(x - y).max():.1e} |")
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--data", required=True)
+    ap.add_argument("--data")
+    ap.add_argument("--signed-distance", action="store_true")
     ap.add_argument("--gripper", default="allegro")
     ap.add_argument("--scene", type=int, default=0)
     ap.add_argument("--grasps", type=int, default=256, help="contact-matching seeds per object")
     a = ap.parse_args()
+    if a.signed_distance:
+        return signed_distance_table(a.gripper, a.grasps)
+    if not a.data:
+        ap.error("--data is required (or --signed-distance)")
     spec, root = registry.get(a.gripper), Path(a.data)
     scene = SceneSpec.load(root / "scenes" / f"scene_{a.scene:06d}.json", root=root)
     cfg = ContactMatchingConfig(seeds=a.grasps)
