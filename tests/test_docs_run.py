@@ -61,6 +61,8 @@ SIZES = {
     ("train", "--init", "jaws-small-multi"): "runs/train/checkpoints/step_00000002.npz",
     ("train", "--max-minutes", "60"): "0.01",
     ("train", "--max-minutes", "6"): "0.01",
+    ("train", "--max-minutes", "17"): "0.01",
+    ("train", "--max-minutes", "11"): "0.01",
     ("sample", "-n", "100"): "4",
     ("sample", "--gripper", "shadow"): "franka",  # the test-size model is trained on the 1-DoF hand only
 }
