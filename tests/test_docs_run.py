@@ -59,10 +59,12 @@ SIZES = {
     ("train", "--init", "runs/train/checkpoints/step_00010000.npz"): "runs/train/checkpoints/step_00000002.npz",
     ("train", "--init", "jaws-small"): "runs/train/checkpoints/step_00000002.npz",  # the shipped network is not the test's
     ("train", "--init", "jaws-small-multi"): "runs/train/checkpoints/step_00000002.npz",
+    ("train", "--init", "runs/allegro-ft/checkpoints/step_00002000.npz"): "runs/train/checkpoints/step_00000002.npz",
     ("train", "--max-minutes", "60"): "0.01",
     ("train", "--max-minutes", "6"): "0.01",
     ("train", "--max-minutes", "17"): "0.01",
     ("train", "--max-minutes", "11"): "0.01",
+    ("train", "--max-minutes", "15"): "0.01",
     ("sample", "-n", "100"): "4",
     ("sample", "--gripper", "shadow"): "franka",  # the test-size model is trained on the 1-DoF hand only
 }
