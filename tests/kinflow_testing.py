@@ -38,8 +38,9 @@ def gripper_names() -> list[str]:
     return registry.names()
 
 
-def toy_dataset(root: Path, *, n_grasps: int = 64, n_points: int = 1024, seed: int = 0, n_scenes: int = 1) -> Path:
-    """A one-object dataset: a box on the table with top-down Franka grasps across its short side.
+def toy_dataset(root: Path, *, n_grasps: int | list[int] = 64, n_points: int = 1024, seed: int = 0, n_scenes: int = 1) -> Path:
+    """A one-object dataset: a box on the table with top-down Franka grasps across its short side
+    (``n_grasps`` per scene, or one count per scene).
 
     Written with the real dataset machinery (scene JSON, cloud NPZ, labelled GraspSet, manifest).
     """
@@ -54,8 +55,11 @@ def toy_dataset(root: Path, *, n_grasps: int = 64, n_points: int = 1024, seed: i
     half = np.array([0.02, 0.04, 0.03])
     box = ObjectSpec(id="box", source="toy", primitives=[PrimitiveGeom(kind="box", size=tuple(half))], mass=0.1)
     lay = Layout(root)
+    counts = [n_grasps] * n_scenes if isinstance(n_grasps, int) else list(n_grasps)
+    assert len(counts) == n_scenes, "one grasp count per scene"
     for k in range(n_scenes):
         sid = f"scene_{k:06d}"
+        n_grasps = counts[k]
         scene = SceneSpec(id=sid, table=TableSpec(), objects=[PlacedObject(object=box, pose=Pose(pos=(0.0, 0.0, half[2])))], seed=k)
         scene.save(lay.scene(sid))
         # surface points of the box (5 visible faces) and of the table around it

@@ -16,6 +16,7 @@ from kinflow.core import Dataset, GraspSet, read_run
 from kinflow_testing import run_cli
 from test_viewer import _frames_the_objects
 
+SHIPPED = ("franka",)  # the grippers the installed models are judged for (each model compiles its own samplers)
 GRIPPERS = ("franka",)  # one gripper: each more compiles its own training graph and samplers (minutes on CI); several grippers in one model: test_training
 MODES = {"plain": "none", "guided": "collision-aware and contact"}
 N = 8  # --samples
@@ -41,7 +42,8 @@ def demo_run(tmp_path_factory):
     p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "demo", "-o", str(out), "--scenes", "3",
                         "--grippers", ",".join(GRIPPERS),
                         "--minutes", "0.4", "--candidates", "32", "--points", "768", "--samples", str(N),
-                        "--fresh-scenes", str(FRESH), "--fresh-target", str(FRESH_TARGET)],
+                        "--fresh-scenes", str(FRESH), "--fresh-target", str(FRESH_TARGET),
+                        "--shipped-grippers", ",".join(SHIPPED)],
                        capture_output=True, text=True, env=env, timeout=1500)
     assert p.returncode == 0, p.stdout[-4000:] + p.stderr[-4000:]
     return out, p.stdout
@@ -149,8 +151,10 @@ def test_demo_first_judges_the_installed_models_on_fresh_scenes(demo_run):
     sh = rep["shipped"]
     img_names = rep["images"]["shipped"]
     models = installed_models()
-    # every gripper with joints has a row: the first installed model that knows it, or none
-    assert set(sh["rows"]) == {g for g in registry.names() if registry.get(g).n_dofs}
+    # every gripper asked for has a row (without --shipped-grippers: every gripper with joints): the
+    # first installed model that knows it, or none
+    assert set(sh["rows"]) == set(SHIPPED) and all(registry.get(g).n_dofs for g in sh["rows"])
+    assert rep["config"]["shipped_grippers"] == list(SHIPPED) and set(sh["models"]) == {"jaws-small"}
     for g, row in sh["rows"].items():
         first = next((m.name for m in models if g in m.grippers), None)
         assert row["model"] == first, g
@@ -248,12 +252,13 @@ def test_demo_gpu_without_a_gpu_backend(capsys, tmp_path, _cli_env):
     assert not (tmp_path / "d").exists()
 
 
+@pytest.mark.parametrize("option", ["--grippers", "--shipped-grippers"])
 @pytest.mark.parametrize("arg, message", [
     ("franka,alegro", "unknown gripper 'alegro'; available:"),
     ("franka,dummy", "gripper 'dummy' has no joints"),
     (" , ", "expected comma-separated gripper names"),
 ])
-def test_demo_grippers_are_checked_first(capsys, tmp_path, _cli_env, arg, message):
-    code, text = _cli(capsys, "demo", "-o", str(tmp_path / "d"), "--grippers", arg)
-    assert code == 2 and "Invalid value for '--grippers'" in text and message in text
+def test_demo_grippers_are_checked_first(capsys, tmp_path, _cli_env, option, arg, message):
+    code, text = _cli(capsys, "demo", "-o", str(tmp_path / "d"), option, arg)
+    assert code == 2 and f"Invalid value for '{option}'" in text and message in text
     assert "Traceback" not in text and not (tmp_path / "d").exists()

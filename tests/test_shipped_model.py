@@ -7,8 +7,9 @@ aware and contact guidance) until ``COLLISION_FREE`` pass the collision check, a
 lift-tested with the reference protocol (``EvalConfig()``), as the paper's evaluation does: no
 other filter.
 
-Measured 2026-12-23 (2-core CPU), sampler seeds 0 and 1, jaws-small 0.2.0: 19 and 20 of 20 held on
-the cylinder, 18 and 18 of 20 on the box. Without contact guidance (2026-12-22) the same sampling
+Measured 2026-12-24 (2-core CPU), sampler seeds 0 and 1, jaws-small 0.3.0, rounds of 100 as the
+benchmark's (so the compiled sampler is the one ``kinflow demo`` judges the model with): 19 and 20 of
+20 held on the cylinder, 17 and 17 of 20 on the box (rounds of 64, 2026-12-23: 19 / 20 and 18 / 18). Without contact guidance (2026-12-22) the same sampling
 held 9 and 13 of 20 on the cylinder and 11 and 13 on the box, which is why this test used to
 lift-test only grasps with at least 3 cloud points in their closing region (``kinflow sample
 --min-occupancy 3``: 18 and 18 of 20 on both). jaws-small-multi, the better Franka model on held-out
@@ -54,7 +55,7 @@ def test_the_shipped_model_holds_on_a_simple_scene(shipped, shape):
     cloud = scene_point_cloud(scene, CloudConfig(width=FRESH_RESOLUTION, height=FRESH_RESOLUTION,
                                                  n_points=tcfg.model.n_points))
     ecfg = EvalConfig()
-    gs, ok, pick, _ = _sample_scene(net, tcfg, "franka", scene, cloud, target=COLLISION_FREE, batch=64, max_rounds=4,
+    gs, ok, pick, _ = _sample_scene(net, tcfg, "franka", scene, cloud, target=COLLISION_FREE, batch=100, max_rounds=3,
                                     seed=0, ecfg=ecfg, backend="cpu", base_dir=None)
     assert len(pick) == COLLISION_FREE, f"{model.name}: {len(pick)} of {len(gs)} samples collision-free"
     res = lift_test(scene, "franka", gs.subset(pick), ecfg)

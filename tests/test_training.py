@@ -186,6 +186,29 @@ def test_data_parallel_loss_equals_single_device(toy, tmp_path):
 
 
 @pytest.mark.slow
+def test_min_scene_grasps_leaves_out_sparse_units(tmp_path):
+    """Units with fewer held grasps than ``min_scene_grasps`` are not drawn; when none is left the
+    error names the option (before anything is compiled or written)."""
+    from kinflow.core import Dataset, DatasetError
+
+    root = toy_dataset(tmp_path / "data", n_grasps=[6, 2, 5], n_points=512, n_scenes=3)
+    ds = Dataset(root)
+    assert [s for s, _ in ds.units(min_held=5)] == ["scene_000000", "scene_000002"]
+    assert len(ds.units()) == 3 and ds.units(min_held=0) == ds.units()
+    drawn = {u[0] for b in ds.batches(grasps_per_scene=4, min_held=5, stop=12) for u in b["units"]}
+    assert drawn == {"scene_000000", "scene_000002"}
+    assert {u[0] for b in ds.batches(grasps_per_scene=4, stop=12) for u in b["units"]} == set(ds.scene_ids())
+    with pytest.raises(DatasetError, match=r"no train scene has at least 7 held grasps \(min_scene_grasps\) for \['franka'\]"):
+        next(ds.batches(min_held=7))
+    cfg = TrainConfig(dataset=str(root), out=str(tmp_path / "run"), model=FAST, grasps_per_scene=4, steps=1,
+                      min_scene_grasps=7)
+    with pytest.raises(DatasetError, match="min_scene_grasps"):
+        train(cfg)
+    assert not list((tmp_path / "run").rglob("*.npz"))
+    with pytest.raises(ValueError, match="min_scene_grasps"):
+        TrainConfig(dataset=str(root), min_scene_grasps=0)
+
+
 def test_overfit_one_object(toy, tmp_path):
     """On a one-object dataset the loss falls ≥ 10×, sampled grasps land near the training grasps,
     and they pass kinflow-eval's lift test far more often than random poses do."""

@@ -274,24 +274,27 @@ class Dataset:
         except KeyError:
             raise DatasetError(f"{self.root}: no scene '{sid}' (scenes: {len(self._scenes)})") from None
 
-    def units(self, split: str | None = "train", grippers: list[str] | None = None) -> list[tuple[str, str]]:
-        """(scene, gripper) pairs that have at least one successful grasp."""
+    def units(self, split: str | None = "train", grippers: list[str] | None = None,
+              min_held: int = 1) -> list[tuple[str, str]]:
+        """(scene, gripper) pairs that have at least ``min_held`` (≥ 1) successful grasps."""
         out = []
         for sid in self.scene_ids(split):
             for g in grippers or self.grippers:
                 y = self.manifest["yields"].get(f"{sid}/{g}")
-                if y is not None and y.get("held", 0) > 0:
+                if y is not None and y.get("held", 0) >= max(1, min_held):
                     out.append((sid, g))
         return out
 
     def batches(self, *, units_per_gripper: int | dict[str, int] = 1, grasps_per_scene: int = 128,
                 split: str = "train", grippers: list[str] | None = None, seed: int = 0, start: int = 0,
-                stop: int | None = None) -> Iterator[dict]:
+                stop: int | None = None, min_held: int = 1) -> Iterator[dict]:
         """Training batches with a fixed composition, so every batch has the same shapes.
 
         Each batch holds ``units_per_gripper[g]`` (scene, gripper) units of every gripper ``g``
         (grippers of different DoF side by side, no padding), ``grasps_per_scene`` held grasps each
-        (drawn with replacement when a unit has fewer). Batch ``b`` depends only on (seed, b), so
+        (drawn with replacement when a unit has fewer); a unit with fewer than ``min_held`` held
+        grasps is left out (as the reference keeps only scenes with enough stable grasps). Batch ``b``
+        depends only on (seed, b), so
         ``start=k`` resumes exactly where batch ``k`` would have been.
 
         Yields:
@@ -299,10 +302,11 @@ class Dataset:
             ``grippers``: {name: {``scene`` (n,) index into points, ``poses`` (n, G, 4, 4), ``dofs`` (n, G, D)}}.
         """
         names = sorted(grippers or self.grippers)
-        per = {g: [u for u in self.units(split, [g])] for g in names}
+        per = {g: [u for u in self.units(split, [g], min_held)] for g in names}
         empty = [g for g in names if not per[g]]
         if empty:
-            raise DatasetError(f"{self.root}: no {split} scene has held grasps for {empty}")
+            least = "held grasps" if min_held <= 1 else f"at least {min_held} held grasps (min_scene_grasps)"
+            raise DatasetError(f"{self.root}: no {split} scene has {least} for {empty}")
         k = {g: units_per_gripper if isinstance(units_per_gripper, int) else units_per_gripper.get(g, 0) for g in names}
         cache: dict[tuple[str, str], GraspSet] = {}
         clouds: dict[str, np.ndarray] = {}

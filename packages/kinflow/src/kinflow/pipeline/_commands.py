@@ -23,21 +23,21 @@ class Device(enum.StrEnum):
     gpu = "gpu"
 
 
-def _demo_grippers(arg: str) -> tuple[str, ...]:
-    """--grippers: known names with joints, each once, in the given order."""
+def _demo_grippers(arg: str, option: str = "--grippers") -> tuple[str, ...]:
+    """--grippers (or ``option``): known names with joints, each once, in the given order."""
     from kinflow.core import KinflowError, registry
 
     names = tuple(dict.fromkeys(s.strip() for s in arg.split(",") if s.strip()))
     if not names:
-        raise typer.BadParameter("expected comma-separated gripper names, e.g. franka,dexee", param_hint="'--grippers'")
+        raise typer.BadParameter("expected comma-separated gripper names, e.g. franka,dexee", param_hint=f"'{option}'")
     for n in names:
         try:
             spec = registry.get(n)
         except KinflowError as exc:
-            raise typer.BadParameter(str(exc), param_hint="'--grippers'") from None
+            raise typer.BadParameter(str(exc), param_hint=f"'{option}'") from None
         if not spec.n_dofs:
             raise typer.BadParameter(f"gripper '{n}' has no joints; the demo trains grippers that grasp",
-                                     param_hint="'--grippers'")
+                                     param_hint=f"'{option}'")
     return names
 
 
@@ -76,6 +76,8 @@ def demo(
                                                "installed models are judged on first, per gripper (default 5; 10 with --device gpu; 0 skips)"),
     fresh_target: Optional[int] = typer.Option(None, "--fresh-target", min=1, help="collision-free grasps lift-tested "
                                                "per fresh scene (default 25; 100, the paper's, with --device gpu)"),
+    shipped_grippers: str = typer.Option("", "--shipped-grippers", help="comma-separated grippers the installed "
+                                         "models are judged for on the fresh scenes (default: every gripper with joints)"),
     from_scratch: bool = typer.Option(False, "--from-scratch", help="train from random weights (default: fine-tune "
                                       "the installed model of the same network when there is one)"),
 ) -> None:
@@ -89,12 +91,14 @@ def demo(
     from ._demo_report import result_line, shipped_line
 
     names = _demo_grippers(grippers)
+    shipped = _demo_grippers(shipped_grippers, "--shipped-grippers") if shipped_grippers.strip() else None
     if device == Device.gpu:
         _need_gpu()
     try:
         cfg = DemoConfig.for_device(device.value, scenes=scenes, grippers=names, minutes=minutes, seed=seed,
                                     candidates=candidates, points=points, samples=samples, min_held=min_held,
-                                    fresh_scenes=fresh_scenes, fresh_target=fresh_target, from_scratch=from_scratch)
+                                    fresh_scenes=fresh_scenes, fresh_target=fresh_target, from_scratch=from_scratch,
+                                    shipped_grippers=shipped)
     except ValidationError as exc:
         e = exc.errors()[0]
         field = str(e["loc"][0]) if e["loc"] else "points"

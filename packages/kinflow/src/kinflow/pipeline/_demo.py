@@ -66,6 +66,8 @@ class DemoConfig(BaseModel):
     fresh_target: int = Field(25, ge=1, description="collision-free grasps lift-tested per fresh scene (paper: 100)")
     from_scratch: bool = Field(False, description="train from random weights, not from an installed model of the same "
                                                   "network")
+    shipped_grippers: tuple[str, ...] | None = Field(None, description="grippers the installed models are judged "
+                                                        "for on fresh scenes (None: every gripper with joints)")
 
     @classmethod
     def for_device(cls, device: str = "cpu", **given) -> DemoConfig:
@@ -76,6 +78,8 @@ class DemoConfig(BaseModel):
     def _check(self) -> DemoConfig:
         if not self.grippers:
             raise ValueError("DemoConfig: grippers is empty")
+        if self.shipped_grippers is not None and not self.shipped_grippers:
+            raise ValueError("DemoConfig: shipped_grippers is empty (use fresh_scenes=0 to skip the installed models)")
         if not 1 <= self.topup_objects[0] <= self.topup_objects[1]:
             raise ValueError(f"DemoConfig: topup_objects must be (low, high) with 1 <= low <= high, got {self.topup_objects}")
         self.flownet()  # the network must fit the cloud size

@@ -136,7 +136,8 @@ def fresh_scenes(root: Path, n: int, seed: int, n_points: int, grippers: list[st
 
 
 def shipped_rows(out: Path, report_dir: Path, cfg, log, bar=None) -> dict:
-    """Every gripper with joints: the first installed model that knows it, judged on fresh scenes.
+    """Every gripper with joints (``cfg.shipped_grippers`` when given): the first installed model
+    that knows it, judged on fresh scenes.
 
     Returns ``{"scenes": [...], "models": {name: {...}}, "rows": {gripper: row}}``; a row is the
     benchmark's (success, CI, NJD, raw and collision rates) plus ``model`` and ``paper``, or
@@ -149,6 +150,8 @@ def shipped_rows(out: Path, report_dir: Path, cfg, log, bar=None) -> dict:
     from ._benchmark import run_benchmark
 
     grippers = [g for g in registry.names() if registry.get(g).n_dofs]
+    if cfg.shipped_grippers is not None:  # the ones asked for, in the registry's order
+        grippers = [g for g in grippers if g in cfg.shipped_grippers]
     models = installed_models()
     chosen: dict[str, list[str]] = {}
     by_name = {m.name: m for m in models}

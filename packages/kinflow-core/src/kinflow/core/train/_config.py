@@ -45,6 +45,9 @@ class TrainConfig(BaseModel):
     optim: OptimConfig = OptimConfig()
     units_per_gripper: int = Field(1, ge=1, description="(scene, gripper) units of each gripper per batch")
     grasps_per_scene: int = Field(128, ge=1)
+    min_scene_grasps: int = Field(1, ge=1, description="train only on (scene, gripper) units with at least this many "
+                                  "held grasps (the reference keeps scenes with ≥ 500 stable grasps); a unit of "
+                                  "fewer is drawn as often as a rich one, its few grasps repeated")
     uncond_units: int = Field(1, ge=0, description="units per batch relabelled to the dummy gripper (guidance)")
     dummy: str = Field("dummy", description="the 0-DoF gripper of classifier-free guidance")
     rotate_z: bool = Field(True, description="augment: random rotation of scene and grasps about z")

@@ -157,7 +157,8 @@ def train(cfg: TrainConfig, *, resume: bool = False, log=None, progress: Callabl
     mesh = _mesh() if cfg.data_parallel == "auto" else None
     step_fn = make_step(cfg, tx, static)
     batches = ds.batches(units_per_gripper=cfg.units_per_gripper, grasps_per_scene=cfg.grasps_per_scene,
-                         grippers=[n for n in data_grippers if n in ds.grippers], seed=cfg.seed, start=start)
+                         grippers=[n for n in data_grippers if n in ds.grippers], seed=cfg.seed, start=start,
+                         min_held=cfg.min_scene_grasps)
     bad_in_a_row = 0
     last = {}
     end = min(cfg.steps, stop_at) if stop_at is not None else cfg.steps
