@@ -9,7 +9,8 @@ other filter.
 
 Measured 2026-12-24 (2-core CPU), sampler seeds 0 and 1, jaws-small 0.3.0, rounds of 100 as the
 benchmark's (so the compiled sampler is the one ``kinflow demo`` judges the model with): 19 and 20 of
-20 held on the cylinder, 17 and 17 of 20 on the box (rounds of 64, 2026-12-23: 19 / 20 and 18 / 18). Without contact guidance (2026-12-22) the same sampling
+20 held on the cylinder, 17 and 17 of 20 on the box (rounds of 64, 2026-12-23: 19 / 20 and 18 / 18).
+Without contact guidance (2026-12-22) the same sampling
 held 9 and 13 of 20 on the cylinder and 11 and 13 on the box, which is why this test used to
 lift-test only grasps with at least 3 cloud points in their closing region (``kinflow sample
 --min-occupancy 3``: 18 and 18 of 20 on both). jaws-small-multi, the better Franka model on held-out

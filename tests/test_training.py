@@ -185,7 +185,6 @@ def test_data_parallel_loss_equals_single_device(toy, tmp_path):
     assert r["two"] == pytest.approx(r["one"], rel=1e-5)
 
 
-@pytest.mark.slow
 def test_min_scene_grasps_leaves_out_sparse_units(tmp_path):
     """Units with fewer held grasps than ``min_scene_grasps`` are not drawn; when none is left the
     error names the option (before anything is compiled or written)."""
@@ -209,6 +208,7 @@ def test_min_scene_grasps_leaves_out_sparse_units(tmp_path):
         TrainConfig(dataset=str(root), min_scene_grasps=0)
 
 
+@pytest.mark.slow
 def test_overfit_one_object(toy, tmp_path):
     """On a one-object dataset the loss falls ≥ 10×, sampled grasps land near the training grasps,
     and they pass kinflow-eval's lift test far more often than random poses do."""
