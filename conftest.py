@@ -14,6 +14,16 @@ if "PYTEST_XDIST_WORKER" in os.environ:
     os.environ.pop("COLUMNS", None)
     os.environ.pop("LINES", None)
 
+# With at least one xdist worker per core the workers already fill the machine: each runs XLA's CPU
+# programs (and OpenMP/BLAS) on one thread instead of every worker's thread pools contending for the
+# same cores (5 % less wall time for two compile-heavy modules on 2 cores). Set before any JAX
+# backend starts; subprocesses inherit it.
+_workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT") or 0)
+_cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+if _workers and _workers >= _cores and "xla_cpu_multi_thread_eigen" not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_multi_thread_eigen=false").strip()
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 import gc  # noqa: E402
 import sys  # noqa: E402
 
