@@ -76,6 +76,17 @@ def test_benchmark_cli_writes_the_table(trained, tmp_path):
     for s in rows:  # one round of 8, the first 4 collision-free ones with a point in their closing region lift-tested
         assert s["sampled"] == 8 and s["lift_tested"] == min(4, s["collision_free"] - s["empty_closing"])
         assert s["held"] <= s["lift_tested"]
+        # every lift-tested grasp has one judge's reason; "held" counts the held ones
+        assert sum(s["lift_outcomes"].values()) == s["lift_tested"] and s["lift_outcomes"].get("held", 0) == s["held"]
+    assert r["lift_outcomes"] == {k: sum(s["lift_outcomes"].get(k, 0) for s in rows) for k in r["lift_outcomes"]}
+    lost = r["lift_tested"] - r["held"]
+    from kinflow.eval import top_reasons
+
+    if lost:  # the table names where the others went
+        reason, n = top_reasons(r["lift_outcomes"])[0]
+        assert f"- franka: {reason} {n}" in md
+    else:
+        assert "Where the lift-tested grasps were lost" not in md
     assert r["empty_closing"] == sum(s["empty_closing"] for s in rows)
     assert r["lift_tested"] == sum(s["lift_tested"] for s in rows) and r["held"] == sum(s["held"] for s in rows)
     assert r["sampled"] == 16

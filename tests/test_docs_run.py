@@ -67,6 +67,7 @@ SIZES = {
     ("train", "--max-minutes", "11"): "0.01",
     ("train", "--max-minutes", "15"): "0.01",
     ("train", "--max-minutes", "9"): "0.01",
+    ("train", "--max-minutes", "7"): "0.01",
     ("sample", "-n", "100"): "4",
     ("sample", "--gripper", "shadow"): "franka",  # the test-size model is trained on the 1-DoF hand only
 }

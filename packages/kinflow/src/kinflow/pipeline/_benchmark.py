@@ -126,7 +126,7 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
             raise ValueError(f"{data}: no {split} scene has a grasp for {g} in its data ({len(ungraspable)} left out "
                              "as ungraspable; --all-scenes evaluates them anyway)")
         held_all, sampled, collided, tested, dofs_held, empty, occ_tested, occ_held = 0, 0, 0, 0, [], 0, 0, 0
-        flags, groups, cflags, cgroups = [], [], [], []
+        flags, groups, cflags, cgroups, outcomes = [], [], [], [], {}
         t0 = time.perf_counter()
         for k, sid in enumerate(sids):
             scene, cloud = ds.scene(sid), ds.cloud(sid)
@@ -155,8 +155,12 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
             groups += [sid] * len(held)
             cflags.append(~ok)
             cgroups += [sid] * len(ok)
+            counts = lift.counts() if lift is not None else {}
+            for r, c in counts.items():
+                outcomes[r] = outcomes.get(r, 0) + c
             per_scene.append({"gripper": g, "scene": sid, "sampled": len(gs), "collision_free": int(ok.sum()),
-                              "empty_closing": dropped, "lift_tested": len(sub), "held": int(held.sum())})
+                              "empty_closing": dropped, "lift_tested": len(sub), "held": int(held.sum()),
+                              "lift_outcomes": counts})
             if progress:
                 progress(g, sid, per_scene[-1], len(names) * len(sids))
         # intervals by a scene-level (cluster) bootstrap: grasps of one scene are not independent
@@ -168,7 +172,7 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
                    "success_ci95": [sr.low, sr.high], "raw_rate": held_all / max(sampled, 1), "sampled": sampled,
                    "collision_rate": cr.rate, "empty_closing": empty, "njd": njd if njd is None or np.isfinite(njd) else None,
                    "occupied": {"min_points": OCCUPIED, "lift_tested": occ_tested, "held": occ_held},
-                   "seconds": time.perf_counter() - t0}
+                   "lift_outcomes": dict(sorted(outcomes.items())), "seconds": time.perf_counter() - t0}
     report = {"checkpoint": str(checkpoint), "data": str(data), "split": split, "protocol": "quick" if quick else "reference",
               "target_collision_free": target, "batch": batch, "max_rounds": max_rounds, "seed": seed, "sampler": sampler,
               "backend": backend, "machine": f"{platform.machine()}, {os.cpu_count()} cores",
@@ -180,7 +184,10 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
 
 
 def markdown(report: dict) -> str:
-    """The benchmark's table, as the paper's Table I plus the raw and collision rates."""
+    """The benchmark's table, as the paper's Table I plus the raw and collision rates, and the
+    lift test's most frequent failure reasons per gripper (reports that record them)."""
+    from kinflow.eval import top_reasons
+
     smp = report.get("sampler") or {"steps": 20, "method": "euler", "guidance": 2.0}
     occupancy = (f"; lift-tested only where at least {smp['min_occupancy']} cloud points lie in the closing region"
                  if smp.get("min_occupancy") else "")
@@ -202,6 +209,10 @@ def markdown(report: dict) -> str:
         lines.append(f"| {g} | {r['scenes']}{skipped} | {100 * r['success_rate']:.1f} % ({100 * lo:.1f}–{100 * hi:.1f}) | {njd} | "
                      f"{100 * r['raw_rate']:.1f} % | {100 * r['collision_rate']:.1f} % | {r['lift_tested']} | "
                      f"{_occupied(r)} |")
+    lost = [(g, top_reasons(r["lift_outcomes"])) for g, r in report["grippers"].items() if r.get("lift_outcomes")]
+    if any(top for _, top in lost):
+        lines += ["", "Where the lift-tested grasps were lost (the judge's reasons, most frequent first):", ""]
+        lines += [f"- {g}: " + ", ".join(f"{reason} {n}" for reason, n in top) for g, top in lost if top]
     return "\n".join(lines) + "\n"
 
 
