@@ -177,6 +177,31 @@ def test_a_smaller_scene_count_closes_the_folder_there(reference_dataset, tmp_pa
     assert content(root) == content(reference_dataset)
 
 
+def test_the_test_split_alone_then_the_rest_gives_the_same_dataset(reference_dataset, tmp_path):
+    """`--split test` makes only the held-out scenes' units (at --test-fraction 0.4 the first of the two
+    scenes; the objects' units only for its objects, each as a whole run makes it), and its manifest
+    lists that scene as a test scene for `kinflow benchmark`; a run without it adds the rest, and the
+    folder equals one made in one go. An unknown split, or one that holds none of the scenes, is one error."""
+    root = tmp_path / "data"
+    args = [("0.4" if ARGS[i - 1] == "--test-fraction" else a) for i, a in enumerate(ARGS)]
+    kinflow("datagen", *args, "--split", "test", "-o", str(root))
+    ds = Dataset(root)
+    assert ds.scene_ids() == ds.scene_ids("test") == ["scene_000000"] and ds.verify() == []
+    assert not (root / "grasps" / "scene_000001").exists()
+    made = {p.parent.name for p in (root / "objects").glob("*/franka.npz")}
+    assert made == {p.object.id for p in ds.scene("scene_000000").objects}
+    ref = content(reference_dataset)
+    got = content(root)
+    same = [k for k in got if k in ref and k != "manifest.json"]
+    assert {k: got[k] for k in same} == {k: ref[k] for k in same} and len(same) == len(got) - 1
+    kinflow("datagen", *ARGS, "-o", str(root))
+    assert content(root) == ref
+    r = kinflow("datagen", *ARGS, "--split", "tests", "-o", str(tmp_path / "x"), check=False)
+    assert r.returncode != 0 and "must be test, train or all" in r.stderr + r.stdout
+    r = kinflow("datagen", *ARGS, "--split", "test", "-o", str(tmp_path / "y"), check=False)  # 0.1: neither scene
+    assert r.returncode != 0 and "--split test: none of the 2 scenes is in it" in r.stderr + r.stdout
+
+
 def test_resume_redoes_damaged_files_and_removes_temporaries(reference_dataset, tmp_path):
     """A resumed run reads back what it finds: truncated unit and cloud files are made again, the
     temporaries of killed writers anywhere in the folder are removed; the result equals a clean run."""

@@ -113,6 +113,9 @@ def datagen(
     ray: Optional[str] = typer.Option(None, "--ray", help="Ray cluster address ('local' starts one) for the grasp units"),
     points: int = typer.Option(15_000, min=1, help="points per scene cloud"),
     resolution: int = typer.Option(480, min=16, help="depth image size (pixels)"),
+    split: str = typer.Option("all", "--split", help="make only this split's scene units: test (the held-out "
+                              "scenes, to judge a model on), train, or all; each unit is the one a whole run "
+                              "writes, and a later run with another split adds the rest"),
     recipe: Optional[Path] = typer.Option(None, "--recipe", help="a TOML file of these options and scenes per "
                                           "gripper (configs/training-set.toml); options given here win"),
 ) -> None:
@@ -129,6 +132,8 @@ def datagen(
 
     if backend not in ("cpu", "mjx", "warp"):
         raise DatagenError(f"--backend must be cpu, mjx or warp, not '{backend}'")
+    if split not in ("all", "train", "test"):
+        raise typer.BadParameter(f"must be test, train or all, not '{split}'", param_hint="--split")
     if ray and jobs > 1:
         raise typer.BadParameter("--jobs and --ray both say how units run: give one of them", param_hint="--jobs")
     per_gripper: dict[str, int] = {}
@@ -193,18 +198,26 @@ def datagen(
                     cloud=True, views="ring", n_views=None, resolution=resolution, points=points, noise=0.0, hulls="auto",
                     jobs=jobs)
     scene_list = [SceneSpec.load(p) for p in sorted(lay.scenes_dir.glob("scene_*.json"))][:scenes]
+    from kinflow.core._dataset import split_of
+
+    chosen = {s.id for s in scene_list if split == "all" or split_of(s.id, test_fraction) == split}
+    if not chosen:
+        raise DatagenError(f"--split {split}: none of the {len(scene_list)} scenes is in it (--test-fraction {test_fraction})")
+
+    def scenes_of(g):
+        return [s for s in scene_list[: counts[g]] if s.id in chosen]
 
     def objects_of(g):
-        return {p.object.id for s in scene_list[: counts[g]] for p in s.objects}
+        return {p.object.id for s in scenes_of(g) for p in s.objects}
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     mapper = ray_map(ray) if ray else process_map(jobs) if jobs > 1 else None
-    with run_log("datagen", {**settings, "out": str(out), "scenes": scenes, "scenes_per_gripper": counts, "ray": ray,
+    with run_log("datagen", {**settings, "out": str(out), "scenes": scenes, "scenes_per_gripper": counts, "split": split, "ray": ray,
                              "jobs": jobs, "recipe": None if recipe is None else str(recipe)}) as log, \
             Progress(*columns, console=console) as bar:
         t_obj = bar.add_task("stage 2: object grasps (sample + impulse test)", total=sum(len(objects_of(g)) for g in names))
-        t_scene = bar.add_task("stage 3: scene grasps (collision + lift test)", total=sum(counts.values()))
+        t_scene = bar.add_task("stage 3: scene grasps (collision + lift test)", total=sum(len(scenes_of(g)) for g in names))
         done = {"object": sum(lay.object_grasps(o, g).is_file() for g in names for o in objects_of(g)),
-                "scene": sum(lay.grasps(s.id, g).is_file() for g in names for s in scene_list[: counts[g]])}
+                "scene": sum(lay.grasps(s.id, g).is_file() for g in names for s in scenes_of(g))}
         bar.update(t_obj, completed=done["object"])
         bar.update(t_scene, completed=done["scene"])
         t0 = {"object": time.perf_counter(), "scene": None}
@@ -228,9 +241,9 @@ def datagen(
             # grippers of one scene count and one placement count share a call
             run_units(out, scene_list[:n], [g for g in names if (counts[g], placements[g]) == (n, k)],
                       cfg.model_copy(update={"placement_candidates": k}), base_dir=lay.scenes_dir,
-                      on_unit=on_unit, map_fn=mapper)
+                      on_unit=on_unit, map_fn=mapper, only=None if split == "all" else chosen)
         manifest = write_manifest(out, config=settings, grippers=settings["grippers"], test_fraction=test_fraction,
-                                  scenes=[s.id for s in scene_list[: max(counts.values())]])
+                                  scenes=[s.id for s in scene_list[: max(counts.values())] if s.id in chosen])
         info = Dataset(out).info()
         log.event("dataset", f"wrote {lay.manifest}", info=info)
     _print_info(info)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import hashlib
 import json
 from pathlib import Path
-from typing import Callable, Literal
+from typing import Callable, Collection, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -424,21 +424,27 @@ def unit_done(path: Path, gripper: str, yields: Path) -> bool:
 
 def run_units(root: str | Path, scenes: list[SceneSpec], grippers: list[str], cfg: GraspDataConfig, *,
               base_dir=None, on_unit: Callable[[str, str, str, dict], None] | None = None,
-              map_fn: Callable | None = None) -> None:
+              map_fn: Callable | None = None, only: Collection[str] | None = None) -> None:
     """Run every missing object unit, then every missing scene unit (skipping files already written).
 
     ``map_fn(fn, jobs)`` runs independent jobs and yields their results in order (default:
     :func:`local_map`; :func:`ray_map` sends them to a Ray cluster). Results are written here, by
     this process only. ``on_unit(stage, name, gripper, yields)`` reports each finished unit.
+    ``only``: the ids of the scenes whose units to run (and of whose objects); the objects' units
+    still see where they lie in every scene of ``scenes``, so each unit is the one a run of all of
+    them writes.
     """
     lay = Layout(root)
     mapper = map_fn or local_map
     specs = {g: registry.get(g) for g in grippers}
+    where = placements_of(scenes)
+    if only is not None:
+        only = set(only)
+        scenes = [s for s in scenes if s.id in only]
     objects: dict[str, ObjectSpec] = {}
     for s in scenes:
         for p in s.objects:
             objects.setdefault(p.object.id, p.object)
-    where = placements_of(scenes)
     jobs = []
     for g in grippers:  # the objects still to do, cfg.object_batch per job
         todo = [oid for oid in sorted(objects) if specs[g].n_dofs and not unit_done(
