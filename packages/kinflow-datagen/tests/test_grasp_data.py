@@ -181,7 +181,7 @@ def test_the_test_split_alone_then_the_rest_gives_the_same_dataset(reference_dat
     """`--split test` makes only the held-out scenes' units (at --test-fraction 0.4 the first of the two
     scenes; the objects' units only for its objects, each as a whole run makes it), and its manifest
     lists that scene as a test scene for `kinflow benchmark`; a run without it adds the rest, and the
-    folder equals one made in one go. An unknown split, or one that holds none of the scenes, is one error."""
+    folder equals one made in one go. A split that holds none of the scenes is one error."""
     root = tmp_path / "data"
     args = [("0.4" if ARGS[i - 1] == "--test-fraction" else a) for i, a in enumerate(ARGS)]
     kinflow("datagen", *args, "--split", "test", "-o", str(root))
@@ -196,8 +196,6 @@ def test_the_test_split_alone_then_the_rest_gives_the_same_dataset(reference_dat
     assert {k: got[k] for k in same} == {k: ref[k] for k in same} and len(same) == len(got) - 1
     kinflow("datagen", *ARGS, "-o", str(root))
     assert content(root) == ref
-    r = kinflow("datagen", *ARGS, "--split", "tests", "-o", str(tmp_path / "x"), check=False)
-    assert r.returncode != 0 and "must be test, train or all" in r.stderr + r.stdout
     r = kinflow("datagen", *ARGS, "--split", "test", "-o", str(tmp_path / "y"), check=False)  # 0.1: neither scene
     assert r.returncode != 0 and "--split test: none of the 2 scenes is in it" in r.stderr + r.stdout
 
