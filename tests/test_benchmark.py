@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections import Counter
 
 import numpy as np
 import pytest
@@ -78,7 +79,7 @@ def test_benchmark_cli_writes_the_table(trained, tmp_path):
         assert s["held"] <= s["lift_tested"]
         # every lift-tested grasp has one judge's reason; "held" counts the held ones
         assert sum(s["lift_outcomes"].values()) == s["lift_tested"] and s["lift_outcomes"].get("held", 0) == s["held"]
-    assert r["lift_outcomes"] == {k: sum(s["lift_outcomes"].get(k, 0) for s in rows) for k in r["lift_outcomes"]}
+    assert r["lift_outcomes"] == dict(sum((Counter(s["lift_outcomes"]) for s in rows), Counter()))
     lost = r["lift_tested"] - r["held"]
     from kinflow.eval import top_reasons
 

@@ -13,6 +13,7 @@ import json
 import os
 import platform
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -126,7 +127,7 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
             raise ValueError(f"{data}: no {split} scene has a grasp for {g} in its data ({len(ungraspable)} left out "
                              "as ungraspable; --all-scenes evaluates them anyway)")
         held_all, sampled, collided, tested, dofs_held, empty, occ_tested, occ_held = 0, 0, 0, 0, [], 0, 0, 0
-        flags, groups, cflags, cgroups, outcomes = [], [], [], [], {}
+        flags, groups, cflags, cgroups, outcomes = [], [], [], [], Counter()
         t0 = time.perf_counter()
         for k, sid in enumerate(sids):
             scene, cloud = ds.scene(sid), ds.cloud(sid)
@@ -156,8 +157,7 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
             cflags.append(~ok)
             cgroups += [sid] * len(ok)
             counts = lift.counts() if lift is not None else {}
-            for r, c in counts.items():
-                outcomes[r] = outcomes.get(r, 0) + c
+            outcomes.update(counts)
             per_scene.append({"gripper": g, "scene": sid, "sampled": len(gs), "collision_free": int(ok.sum()),
                               "empty_closing": dropped, "lift_tested": len(sub), "held": int(held.sum()),
                               "lift_outcomes": counts})
