@@ -14,7 +14,9 @@ pipeline holds a grasp for it. Objects of the fresh library, in a seeded order, 
 is kept when at least ``GRASPABLE_MIN`` of them are stable for one gripper, until ``FRESH_OBJECTS``
 are kept. Scenes are drawn from those and made into a small dataset by the data generator itself
 (:func:`run_units`: ``GRASPABLE_CANDIDATES`` table-aware candidates per object and gripper, impulse
-test, the scene's collision check, lift tests until one is held). As ``kinflow benchmark`` on a
+test, and ``FRESH_PLACEMENT`` placement grasps per object searched in the scene as it lies there; the
+scene's collision check, lift tests until one is held). Without the placement grasps most ViperX
+units held nothing: an object's few shared grasps mostly pass through the table of the scene. As ``kinflow benchmark`` on a
 dataset, a gripper skips the scenes whose unit holds no grasp (a box lying flat on its only side a
 jaw spans) and counts them; scenes are drawn, a batch at a time, until every judged gripper has
 ``n`` it can be judged on, or ``FRESH_MAX_BATCHES`` batches were drawn.
@@ -44,6 +46,7 @@ GRASPABLE_CANDIDATES = 32
 GRASPABLE_MIN = 2
 FRESH_OBJECTS = 10  # graspable objects the fresh scenes are drawn from
 FRESH_MAX_BATCHES = 3  # batches of n scenes drawn at most, until every judged gripper has n graspable ones
+FRESH_PLACEMENT = 32  # placement grasps per object and scene in the fresh scene units (0: only the shared ones)
 FRESH_KEEP = 1  # held grasps a scene unit looks for (one makes the scene graspable for its gripper)
 
 
@@ -72,7 +75,8 @@ def fresh_scenes(root: Path, n: int, seed: int, n_points: int, grippers: list[st
     settings = {"kind": "kinflow-demo-fresh", "scenes": n, "seed": seed, "points": n_points,
                 "object_seed": FRESH_OBJECT_SEED + seed, "resolution": FRESH_RESOLUTION, "grippers": sorted(grippers),
                 "graspable_candidates": GRASPABLE_CANDIDATES, "graspable_min": GRASPABLE_MIN,
-                "objects": FRESH_OBJECTS, "filter": "scene-units", "max_batches": FRESH_MAX_BATCHES, "keep": FRESH_KEEP}
+                "objects": FRESH_OBJECTS, "filter": "scene-units", "max_batches": FRESH_MAX_BATCHES, "keep": FRESH_KEEP,
+                "placement": FRESH_PLACEMENT}
     lay = Layout(root)
     made = root / "datagen.json"
     if made.is_file() and json.loads(made.read_text()).get("settings") == settings and (root / "manifest.json").is_file():
@@ -99,7 +103,7 @@ def fresh_scenes(root: Path, n: int, seed: int, n_points: int, grippers: list[st
     library = kept
     cloud_cfg = CloudConfig(width=FRESH_RESOLUTION, height=FRESH_RESOLUTION, n_points=n_points)
     data_cfg = GraspDataConfig(seed=FRESH_OBJECT_SEED + seed, candidates_per_object=GRASPABLE_CANDIDATES,
-                               placement_candidates=0, keep_per_scene=FRESH_KEEP, backend=backend)
+                               placement_candidates=FRESH_PLACEMENT, keep_per_scene=FRESH_KEEP, backend=backend)
     held: dict[str, list[str]] = {g: [] for g in grippers}
     made_ids: list[str] = []
     for b in range(FRESH_MAX_BATCHES):
