@@ -57,10 +57,16 @@ def test_benchmark_cli_writes_the_table(trained, tmp_path):
     # the toy dataset holds no test scenes: one clear line, exit 2
     assert p.returncode == 2 and "no scenes in split 'test'" in p.stderr + p.stdout, p.stdout[-2000:] + p.stderr[-2000:]
     p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "benchmark", "--checkpoint", str(ckpt), "--data", str(toy),
+                        "-o", str(tmp_path / "bad"), "--contact-radius", "0"], capture_output=True, text=True, env=env,
+                       timeout=600)
+    assert p.returncode == 2 and "--contact-radius" in p.stderr + p.stdout and "above 0" in p.stderr + p.stdout, \
+        p.stdout[-2000:] + p.stderr[-2000:]
+    assert not (tmp_path / "bad").exists()  # refused before anything is written
+    p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "benchmark", "--checkpoint", str(ckpt), "--data", str(toy),
                         "--split", "all", "-o", str(tmp_path / "bench"), "--quick", "--target", "4", "--batch", "8",
                         "--rounds", "1", "--scenes", "2", "--steps", "4", "--method", "heun", "--guidance", "1.5",
                         "--min-occupancy", "1", "--gripper", "franka", "--no-collision-guidance", "--no-contact-guidance",
-                        "--all-scenes"],
+                        "--all-scenes", "--contact-min", "10", "--contact-radius", "0.005", "--contact-lr", "0.01"],
                        capture_output=True, text=True, env=env, timeout=600)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
     assert "| franka | 2 |" in p.stdout and (tmp_path / "bench" / "benchmark.md").is_file()
@@ -71,7 +77,8 @@ def test_benchmark_cli_writes_the_table(trained, tmp_path):
     assert len(rows) == 2 == r["scenes"] and rep["protocol"] == "quick"
     md = (tmp_path / "bench" / "benchmark.md").read_text()
     assert rep["sampler"] == {"steps": 4, "method": "heun", "guidance": 1.5, "contact_guidance": False,
-                              "min_occupancy": 1, "collision_guidance": False} \
+                              "min_occupancy": 1, "collision_guidance": False, "contact_min": 10,
+                              "contact_radius": 0.005, "contact_lr": 0.01} \
         and "4 heun steps with guidance 1.5; lift-tested only where at least 1 cloud points" in md \
         and "no collision-aware guidance (the collision check alone filters); no contact guidance" in md
     for s in rows:  # one round of 8, the first 4 collision-free ones with a point in their closing region lift-tested
@@ -176,6 +183,31 @@ def test_collision_and_contact_guidance_can_be_turned_off(trained, tmp_path, mon
     assert on["sampler"]["contact_guidance"] is True and bare["sampler"]["contact_guidance"] is False
     assert "no contact guidance" in (tmp_path / "bare" / "benchmark.md").read_text()
     assert "contact guidance" not in (tmp_path / "on" / "benchmark.md").read_text()
+
+
+def test_contact_guidance_settings_reach_the_sampler_and_the_report(trained, tmp_path, monkeypatch):
+    """--contact-min / --contact-radius / --contact-lr reach make_sampler; the defaults are the
+    sampler's own (nothing passed, nothing in the header); a value at or below 0 is refused."""
+    import kinflow.core.train as T
+    from kinflow.pipeline._benchmark import run_benchmark
+
+    toy, ckpt, _ = trained
+    seen, make = [], T.make_sampler
+
+    def recording(*a, **kw):
+        seen.append({k: kw[k] for k in ("contact_min", "contact_radius", "contact_lr") if k in kw})
+        return make(*a, **kw)
+
+    monkeypatch.setattr(T, "make_sampler", recording)
+    kw = dict(split=None, quick=True, target=2, batch=4, max_rounds=1, scenes=1)
+    plain = run_benchmark(ckpt, toy, tmp_path / "plain", **kw)
+    strict = run_benchmark(ckpt, toy, tmp_path / "strict", contact_min=10, contact_radius=0.005, contact_lr=0.01, **kw)
+    assert seen == [{}, {"contact_min": 10, "contact_radius": 0.005, "contact_lr": 0.01}]
+    assert "contact_min" not in plain["sampler"] and strict["sampler"]["contact_radius"] == 0.005
+    assert "contact guidance" not in (tmp_path / "plain" / "benchmark.md").read_text()
+    assert "contact guidance to 10 cloud points within 5 mm, 10 mm a step" in (tmp_path / "strict" / "benchmark.md").read_text()
+    with pytest.raises(ValueError, match="contact_radius"):
+        run_benchmark(ckpt, toy, tmp_path / "bad", contact_radius=0.0, **kw)
 
 
 def test_sample_stores_each_grasps_occupancy_and_min_occupancy_drops_empty_ones(trained, tmp_path):

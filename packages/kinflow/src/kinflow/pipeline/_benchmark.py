@@ -70,7 +70,8 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
                   max_rounds: int = 5, seed: int = 0, quick: bool = False, backend: str = "cpu",
                   progress=None, all_scenes: bool = False, grasps_dir: str | Path | None = None,
                   steps: int = 20, method: str = "euler", guidance: float = 2.0, min_occupancy: int = 0,
-                  collision_guidance: bool = True, contact_guidance: bool = True) -> dict:
+                  collision_guidance: bool = True, contact_guidance: bool = True, contact_min: int | None = None,
+                  contact_radius: float | None = None, contact_lr: float | None = None) -> dict:
     """Evaluate ``checkpoint`` on the ``split`` scenes of dataset ``data``; writes
     ``benchmark.json`` and ``benchmark.md`` into ``out`` and returns the JSON's content.
 
@@ -88,7 +89,11 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
     default): the sampler's collision-aware guidance; off, the samples are only filtered by the
     collision check, as the reference does. ``contact_guidance`` (on by default; the reference has none): the sampler's
     contact guidance (grasps that would close on nothing are moved towards the object, see
-    :func:`kinflow.core.train.make_sampler`); every collision-free grasp is still lift-tested."""
+    :func:`kinflow.core.train.make_sampler`); every collision-free grasp is still lift-tested.
+    ``contact_min``, ``contact_radius`` (m), ``contact_lr`` (m per step; None: the sampler's defaults,
+    ``kinflow.core.train.CONTACT_MIN`` …): how the contact guidance decides that a grasp closes on too
+    little (fewer than ``contact_min`` cloud points within ``contact_radius`` of its closing region)
+    and how far it moves such a grasp per step; the ones given are recorded in the report."""
     from kinflow.core import Dataset, Layout, registry
     from kinflow.core.train import load_model
     from kinflow.eval import EvalConfig, lift_test, njd_of, success_rate
@@ -109,7 +114,11 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
         raise ValueError(f"sampler: method must be euler or heun and steps at least 1 (got {method!r}, {steps})")
     if min_occupancy < 0:
         raise ValueError(f"min_occupancy must be at least 0 (got {min_occupancy})")
-    flow = {"steps": steps, "method": method, "guidance": guidance, "contact_guidance": contact_guidance}
+    contact = {k: v for k, v in (("contact_min", contact_min), ("contact_radius", contact_radius),
+                                 ("contact_lr", contact_lr)) if v is not None}
+    if any(not v > 0 for v in contact.values()):
+        raise ValueError(f"contact guidance: contact_min, contact_radius and contact_lr must be above 0 (got {contact})")
+    flow = {"steps": steps, "method": method, "guidance": guidance, "contact_guidance": contact_guidance, **contact}
     sampler = {**flow, "min_occupancy": min_occupancy, "collision_guidance": collision_guidance}
     ecfg = EvalConfig.quick() if quick else EvalConfig()
     rows, per_scene = {}, []
@@ -195,6 +204,11 @@ def markdown(report: dict) -> str:
         occupancy += "; no collision-aware guidance (the collision check alone filters)"
     if not smp.get("contact_guidance", False):  # reports from before it existed had none
         occupancy += "; no contact guidance"
+    elif any(k in smp for k in ("contact_min", "contact_radius", "contact_lr")):
+        from kinflow.core.train import CONTACT_LR, CONTACT_MIN, CONTACT_RADIUS
+
+        occupancy += (f"; contact guidance to {smp.get('contact_min', CONTACT_MIN)} cloud points within "
+                      f"{1000 * smp.get('contact_radius', CONTACT_RADIUS):g} mm, {1000 * smp.get('contact_lr', CONTACT_LR):g} mm a step")
     lines = [f"Checkpoint `{report['checkpoint']}` on `{report['data']}` ({'all scenes' if report['split'] is None else report['split'] + ' split'}, "
              f"{report['protocol']} protocol, {report['backend']} judge, sampler {smp['steps']} {smp['method']} steps "
              f"with guidance {smp['guidance']:g}{occupancy}, {report['machine']}, "

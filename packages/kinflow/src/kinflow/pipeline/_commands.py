@@ -143,6 +143,12 @@ def benchmark(
                                           help="the sampler's contact guidance: grasps whose closing region holds "
                                           "too few cloud points are moved towards the nearest object points "
                                           "(off: as the reference, which has none)"),
+    contact_min: Optional[int] = typer.Option(None, "--contact-min", min=1, help="the contact guidance moves a grasp "
+                                              "whose closing region holds fewer cloud points than this (default 3)"),
+    contact_radius: Optional[float] = typer.Option(None, "--contact-radius", help="m: the closing region's radius "
+                                                   "for the contact guidance (default 0.01)"),
+    contact_lr: Optional[float] = typer.Option(None, "--contact-lr", help="m the contact guidance moves such a grasp "
+                                               "per step (default 0.005)"),
     quick: bool = typer.Option(False, "--quick", help="short simulations (smoke runs; never in a results table)"),
     all_scenes: bool = typer.Option(False, "--all-scenes", help="also scenes whose data holds no grasp for the "
                                     "gripper (left out by default, as the paper's test set holds graspable objects only)"),
@@ -166,7 +172,11 @@ def benchmark(
     settings = {"checkpoint": str(checkpoint), "data": str(data), "split": split, "target": target, "batch": batch,
                 "rounds": rounds, "seed": seed, "quick": quick, "grippers": names, "all_scenes": all_scenes,
                 "steps": steps, "method": method, "guidance": guidance, "min_occupancy": min_occupancy,
-                "collision_guidance": collision_guidance, "contact_guidance": contact_guidance}
+                "collision_guidance": collision_guidance, "contact_guidance": contact_guidance,
+                "contact_min": contact_min, "contact_radius": contact_radius, "contact_lr": contact_lr}
+    for name, v in (("--contact-radius", contact_radius), ("--contact-lr", contact_lr)):
+        if v is not None and not v > 0:
+            raise typer.BadParameter(f"must be above 0 (got {v})", param_hint=name)
     with run_log("benchmark", settings) as log, Progress(TextColumn("{task.description}"), BarColumn(),
                                                           MofNCompleteColumn(), TimeElapsedColumn(), console=console) as bar:
         task = bar.add_task("benchmark (sample, collision check, lift test)", total=None)
@@ -180,7 +190,8 @@ def benchmark(
                                batch=batch, max_rounds=rounds, seed=seed, quick=quick, progress=progress,
                                all_scenes=all_scenes, steps=steps, method=method, guidance=guidance,
                                min_occupancy=min_occupancy, collision_guidance=collision_guidance,
-                               contact_guidance=contact_guidance)
+                               contact_guidance=contact_guidance, contact_min=contact_min,
+                               contact_radius=contact_radius, contact_lr=contact_lr)
         log.event("benchmark", "done", **{k: v for k, v in report.items() if k != "scenes"})
     from ._benchmark import markdown
 

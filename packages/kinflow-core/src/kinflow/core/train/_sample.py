@@ -27,11 +27,16 @@ def _field(net, feats, gripper: str, joints: bool):
     return f
 
 
+# The contact guidance's defaults: a grasp closes on too little with fewer than CONTACT_MIN cloud points
+# within CONTACT_RADIUS (m) of its closing region, and is moved CONTACT_LR (m) per step towards them.
+CONTACT_MIN, CONTACT_RADIUS, CONTACT_LR = 3, 0.01, 0.005
+
+
 def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), steps: int = 20, method: str = "euler",
                  guidance: float = 2.0, guidance_until: float = 0.8, dummy: str | None = "dummy",
                  collision_guidance: bool = True, collision_start: float = 0.7, collision_points: int = 2048,
                  table_height: float | None = None, table_margin: float = 0.003, contact_guidance: bool = True,
-                 contact_min: int = 3, contact_radius: float = 0.01, contact_lr: float = 0.005,
+                 contact_min: int = CONTACT_MIN, contact_radius: float = CONTACT_RADIUS, contact_lr: float = CONTACT_LR,
                  return_path: bool = False):
     """A jitted ``sample(points (P, 3), key) -> (GraspState, path or None)`` for one gripper.
 
