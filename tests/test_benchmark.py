@@ -208,6 +208,7 @@ def test_contact_guidance_settings_reach_the_sampler_and_the_report(trained, tmp
     assert "contact guidance to 10 cloud points within 5 mm, 10 mm a step" in (tmp_path / "strict" / "benchmark.md").read_text()
     with pytest.raises(ValueError, match="contact_radius"):
         run_benchmark(ckpt, toy, tmp_path / "bad", contact_radius=0.0, **kw)
+    assert not (tmp_path / "bad").exists()  # refused before anything is written
 
 
 def test_sample_stores_each_grasps_occupancy_and_min_occupancy_drops_empty_ones(trained, tmp_path):

@@ -7,8 +7,10 @@ aware and contact guidance) until ``COLLISION_FREE`` pass the collision check, a
 lift-tested with the reference protocol (``EvalConfig()``), as the paper's evaluation does: no
 other filter.
 
-Both sampler seeds' grasps are pooled (40 per scene): on an AMD EPYC 2-core machine seed 0 alone held
-15 of 20 on the box, seed 1 19 of 20 (2026-12-24, late; the cylinder 17 and 20). Measured 2026-12-24 (2-core CPU), sampler seeds 0 and 1, jaws-small 0.3.0, rounds of 100 as the
+Both sampler seeds' grasps are pooled (40 per scene): on an AMD EPYC 2-core machine seed 0 alone
+held 15 of 20 on the box, seed 1 19 of 20 (2026-12-24, late; the cylinder 17 and 20).
+
+Measured 2026-12-24 (2-core CPU), sampler seeds 0 and 1, jaws-small 0.3.0, rounds of 100 as the
 benchmark's (so the compiled sampler is the one ``kinflow demo`` judges the model with): 19 and 20 of
 20 held on the cylinder, 17 and 17 of 20 on the box (rounds of 64, 2026-12-23: 19 / 20 and 18 / 18).
 Without contact guidance (2026-12-22) the same sampling

@@ -98,6 +98,10 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
     from kinflow.core.train import load_model
     from kinflow.eval import EvalConfig, lift_test, njd_of, success_rate
 
+    contact = {k: v for k, v in (("contact_min", contact_min), ("contact_radius", contact_radius),
+                                 ("contact_lr", contact_lr)) if v is not None}
+    if any(not v > 0 for v in contact.values()):  # before anything is written
+        raise ValueError(f"contact guidance: contact_min, contact_radius and contact_lr must be above 0 (got {contact})")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     net, tcfg, meta = load_model(checkpoint)
@@ -114,10 +118,6 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
         raise ValueError(f"sampler: method must be euler or heun and steps at least 1 (got {method!r}, {steps})")
     if min_occupancy < 0:
         raise ValueError(f"min_occupancy must be at least 0 (got {min_occupancy})")
-    contact = {k: v for k, v in (("contact_min", contact_min), ("contact_radius", contact_radius),
-                                 ("contact_lr", contact_lr)) if v is not None}
-    if any(not v > 0 for v in contact.values()):
-        raise ValueError(f"contact guidance: contact_min, contact_radius and contact_lr must be above 0 (got {contact})")
     flow = {"steps": steps, "method": method, "guidance": guidance, "contact_guidance": contact_guidance, **contact}
     sampler = {**flow, "min_occupancy": min_occupancy, "collision_guidance": collision_guidance}
     ecfg = EvalConfig.quick() if quick else EvalConfig()
