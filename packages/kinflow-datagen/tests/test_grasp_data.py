@@ -253,6 +253,50 @@ def test_object_units_in_groups_write_each_objects_own_file(reference_dataset, t
         assert arrays(f) == data and f.with_suffix(".json").read_text() == yields
 
 
+def test_a_unit_that_finishes_is_written_even_if_the_run_stops_before_an_earlier_one(reference_dataset, tmp_path):
+    """Results are written as they arrive: a run whose first scene unit never finishes (a slow unit
+    when the run is killed) still keeps the second; resuming then makes the first, and both equal
+    the reference's files."""
+    import shutil
+
+    from kinflow.core import SceneSpec
+    from kinflow.core._dataset import Layout
+    from kinflow.datagen._grasp_data import GraspDataConfig, run_units
+
+    root = tmp_path / "data"
+    shutil.copytree(reference_dataset, root)
+    lay = Layout(root)
+    cfg = GraspDataConfig(**json.loads((root / "datagen.json").read_text())["config"])
+    scenes = [SceneSpec.load(p) for p in sorted(lay.scenes_dir.glob("scene_*.json"))]
+    first, second = (lay.grasps(s.id, "franka") for s in scenes[:2])
+    for f in (first, second):
+        f.unlink()
+
+    def last_only_then_stop(fn, jobs):  # the last job finishes first; the run stops before the others
+        jobs = list(jobs)
+        if jobs:  # (the object stage has nothing left to do)
+            yield len(jobs) - 1, fn(*jobs[-1])
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_units(root, scenes, ["franka"], cfg, base_dir=lay.scenes_dir, map_fn=last_only_then_stop)
+    assert second.is_file() and not first.is_file()
+    run_units(root, scenes, ["franka"], cfg, base_dir=lay.scenes_dir)
+    ref = content(reference_dataset)
+    got = content(root)
+    for f in (first, second):
+        rel = f.relative_to(root).as_posix()
+        assert got[rel] == ref[rel], rel
+
+
+def test_process_map_yields_each_result_as_it_finishes():
+    """process_map pairs each result with its job's index, in the order the jobs finish."""
+    from kinflow.datagen._grasp_data import process_map
+
+    got = list(process_map(2)(time.sleep, [(4.0,), (0.0,)]))
+    assert got == [(1, None), (0, None)]
+
+
 def test_units_in_parallel_processes_give_the_same_dataset(reference_dataset, tmp_path):
     """--jobs 2: two units at a time, each in a spawned process; every file equals the one-by-one run's.
     The options come from a recipe file (the command line's --seed wins over its seed) that adds a

@@ -211,7 +211,7 @@ def generate(
         if jobs > 1 and len(todo) > 1:
             from ._grasp_data import process_map
 
-            results = process_map(jobs)(make_scene, todo)
+            results = (r for _, r in process_map(jobs)(make_scene, todo))  # as each finishes
         else:
             results = (make_scene(*job) for job in todo)
         for i, metrics, removed, caught in results:

@@ -398,9 +398,9 @@ def _scene_job(gripper: str, scene: SceneSpec, root: str, cfg: GraspDataConfig, 
 
 
 def local_map(fn, jobs):
-    """Run jobs one after another in this process, yielding results as they finish."""
-    for job in jobs:
-        yield fn(*job)
+    """Run jobs one after another in this process, yielding ``(index, result)`` as each finishes."""
+    for i, job in enumerate(jobs):
+        yield i, fn(*job)
 
 
 def unit_done(path: Path, gripper: str, yields: Path) -> bool:
@@ -427,9 +427,11 @@ def run_units(root: str | Path, scenes: list[SceneSpec], grippers: list[str], cf
               map_fn: Callable | None = None, only: Collection[str] | None = None) -> None:
     """Run every missing object unit, then every missing scene unit (skipping files already written).
 
-    ``map_fn(fn, jobs)`` runs independent jobs and yields their results in order (default:
-    :func:`local_map`; :func:`ray_map` sends them to a Ray cluster). Results are written here, by
-    this process only. ``on_unit(stage, name, gripper, yields)`` reports each finished unit.
+    ``map_fn(fn, jobs)`` runs independent jobs and yields ``(index into jobs, result)`` as each
+    finishes, in any order (default: :func:`local_map`; :func:`process_map` runs them in processes,
+    :func:`ray_map` on a Ray cluster). Results are written here, by this process only, the moment
+    they arrive: a run stopped early keeps every unit finished before it, not only those before the
+    first unfinished one. ``on_unit(stage, name, gripper, yields)`` reports each finished unit.
     ``only``: the ids of the scenes whose units to run (and of whose objects); the objects' units
     still see where they lie in every scene of ``scenes``, so each unit is the one a run of all of
     them writes.
@@ -452,7 +454,8 @@ def run_units(root: str | Path, scenes: list[SceneSpec], grippers: list[str], cf
         for i in range(0, len(todo), cfg.object_batch):
             group = todo[i : i + cfg.object_batch]
             jobs.append((g, [objects[o] for o in group], cfg, base_dir, [where[o] for o in group]))
-    for (g, objs, *_), results in zip(jobs, mapper(_object_job, jobs)):
+    for i, results in mapper(_object_job, jobs):
+        g, objs = jobs[i][0], jobs[i][1]
         for obj, (gs, y) in zip(objs, results):
             f = lay.object_grasps(obj.id, g)
             atomic_write_bytes(f.with_suffix(".json"), json.dumps(y, sort_keys=True).encode())
@@ -461,7 +464,8 @@ def run_units(root: str | Path, scenes: list[SceneSpec], grippers: list[str], cf
                 on_unit("object", obj.id, g, y)
     jobs = [(g, s, str(root), cfg, base_dir) for g in grippers for s in scenes
             if specs[g].n_dofs and not unit_done(lay.grasps(s.id, g), g, lay.yields(s.id, g))]
-    for (g, scene, *_), (gs, y) in zip(jobs, mapper(_scene_job, jobs)):
+    for i, (gs, y) in mapper(_scene_job, jobs):
+        g, scene = jobs[i][0], jobs[i][1]
         for key in ("sampled", "table_clear", "candidates", "impulse_stable"):
             y[key] = 0
         for p in scene.objects:
@@ -493,10 +497,10 @@ def _die_with_parent() -> None:
 
 def process_map(jobs: int):
     """A ``map_fn`` that runs up to ``jobs`` units at once, each in a process of its own (spawned:
-    no JAX state is forked), yielding results in order; what is still queued is cancelled when the
-    caller stops early."""
+    no JAX state is forked), yielding ``(index, result)`` as each finishes (so one slow unit holds
+    back no finished one); what is still queued is cancelled when the caller stops early."""
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import ProcessPoolExecutor, as_completed
 
     def mapper(fn, work):
         work = list(work)
@@ -505,9 +509,9 @@ def process_map(jobs: int):
         ex = ProcessPoolExecutor(max_workers=max(1, min(jobs, len(work))), mp_context=mp.get_context("spawn"),
                                  initializer=_die_with_parent)
         try:
-            futures = [ex.submit(fn, *job) for job in work]
-            for f in futures:
-                yield f.result()
+            index = {ex.submit(fn, *job): i for i, job in enumerate(work)}
+            for f in as_completed(index):
+                yield index[f], f.result()
         finally:
             ex.shutdown(wait=True, cancel_futures=True)
 
@@ -515,7 +519,8 @@ def process_map(jobs: int):
 
 
 def ray_map(address: str | None = None, *, num_cpus: int | None = None):
-    """A ``map_fn`` that runs jobs as Ray tasks (``address`` None or "local" starts a local cluster)."""
+    """A ``map_fn`` that runs jobs as Ray tasks (``address`` None or "local" starts a local cluster),
+    yielding ``(index, result)`` as each finishes."""
     import ray
 
     if not ray.is_initialized():
@@ -530,8 +535,10 @@ def ray_map(address: str | None = None, *, num_cpus: int | None = None):
         return fn(*args)
 
     def mapper(fn, jobs):
-        refs = [call.remote(fn, *job) for job in jobs]
-        for ref in refs:
-            yield ray.get(ref)
+        index = {call.remote(fn, *job): i for i, job in enumerate(jobs)}
+        pending = list(index)
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            yield index[done[0]], ray.get(done[0])
 
     return mapper
