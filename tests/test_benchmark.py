@@ -204,11 +204,36 @@ def test_contact_guidance_settings_reach_the_sampler_and_the_report(trained, tmp
     strict = run_benchmark(ckpt, toy, tmp_path / "strict", contact_min=10, contact_radius=0.005, contact_lr=0.01, **kw)
     assert seen == [{}, {"contact_min": 10, "contact_radius": 0.005, "contact_lr": 0.01}]
     assert "contact_min" not in plain["sampler"] and strict["sampler"]["contact_radius"] == 0.005
+    for g, row in plain["grippers"].items():  # each row says what its gripper was sampled with, and why
+        assert row["contact_guidance"] == {"min_points": 3, "radius": 0.01, "step": 0.005, "from": "default"}, g
+        assert strict["grippers"][g]["contact_guidance"] == {"min_points": 10, "radius": 0.005, "step": 0.01, "from": "option"}
     assert "contact guidance" not in (tmp_path / "plain" / "benchmark.md").read_text()
     assert "contact guidance to 10 cloud points within 5 mm, 10 mm a step" in (tmp_path / "strict" / "benchmark.md").read_text()
     with pytest.raises(ValueError, match="contact_radius"):
         run_benchmark(ckpt, toy, tmp_path / "bad", contact_radius=0.0, **kw)
     assert not (tmp_path / "bad").exists()  # refused before anything is written
+
+
+def test_a_grippers_spec_sets_its_contact_guidance(trained, tmp_path, monkeypatch):
+    """A spec's contact_guidance is what its gripper is sampled with when no option is given: the
+    sampler receives the spec's values, the row records them as the spec's, the table names them."""
+    import kinflow.core.train._sample as S
+    from kinflow.core import ContactGuidance, registry
+    from kinflow.pipeline._benchmark import run_benchmark
+
+    toy, ckpt, _ = trained
+    g = next(iter(run_benchmark(ckpt, toy, tmp_path / "probe", split=None, quick=True, target=1, batch=2,
+                                max_rounds=1, scenes=1)["grippers"]))
+    own = registry.get(g).model_copy(update={"contact_guidance": ContactGuidance(min_points=7, radius=0.004, step=0.02)})
+    get = registry.get
+    monkeypatch.setattr(registry, "get", lambda name: own if name == g else get(name))
+    seen, settings = [], S.contact_settings
+    monkeypatch.setattr(S, "contact_settings", lambda spec, *a: seen.append(settings(spec, *a)) or seen[-1])
+    rep = run_benchmark(ckpt, toy, tmp_path / "spec", split=None, quick=True, target=2, batch=4, max_rounds=1, scenes=1)
+    assert seen and set(seen) == {(7, 0.004, 0.02)}
+    assert rep["grippers"][g]["contact_guidance"] == {"min_points": 7, "radius": 0.004, "step": 0.02, "from": "spec"}
+    assert (f"Contact guidance from the gripper's spec: {g} to 7 cloud points within 4 mm, 20 mm a step."
+            in (tmp_path / "spec" / "benchmark.md").read_text())
 
 
 def test_sample_stores_each_grasps_occupancy_and_min_occupancy_drops_empty_ones(trained, tmp_path):

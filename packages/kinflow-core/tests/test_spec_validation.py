@@ -100,6 +100,24 @@ def test_pydantic_error_names_field(tmp_path):
     expect(tmp_path, "Extra inputs", "colour", mod(colour="red"))
 
 
+def test_contact_guidance_is_checked_and_fills_the_sampler_settings(tmp_path):
+    """A spec's contact_guidance: bad values name their field; given values win over the spec's, the
+    spec's over the sampler's defaults, a spec without one gets the defaults."""
+    from kinflow.core.train import CONTACT_LR, CONTACT_MIN, CONTACT_RADIUS, contact_settings
+
+    expect(tmp_path, "greater than 0", "contact_guidance.radius",
+           mod(contact_guidance={"min_points": 10, "radius": 0.0, "step": 0.01}))
+    expect(tmp_path, "greater than or equal to 1", "contact_guidance.min_points",
+           mod(contact_guidance={"min_points": 0, "radius": 0.005, "step": 0.01}))
+    plain = GripperSpec.from_file(write(tmp_path))
+    (tmp_path / "own").mkdir()
+    own = GripperSpec.from_file(write(tmp_path / "own", mod(contact_guidance={"min_points": 10, "radius": 0.005, "step": 0.01})))
+    assert contact_settings(plain) == (CONTACT_MIN, CONTACT_RADIUS, CONTACT_LR)
+    assert contact_settings(own) == (10, 0.005, 0.01)
+    assert contact_settings(own, contact_min=4) == (4, 0.005, 0.01)
+    assert contact_settings(plain, contact_radius=0.02) == (CONTACT_MIN, 0.02, CONTACT_LR)
+
+
 def test_malformed_urdf(tmp_path):
     expect(tmp_path, "malformed URDF", None, urdf="<robot name='x'><link name='a'>", file="g.urdf")
 

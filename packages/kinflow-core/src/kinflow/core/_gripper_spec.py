@@ -172,6 +172,20 @@ class ReferencePoint(_Model):
     body_point: Vec3 = (0.0, 0.0, 0.0)
 
 
+class ContactGuidance(_Model):
+    """How the sampler's contact guidance judges this gripper's grasps (``kinflow.core.train.make_sampler``):
+    a grasp closes on too little when its closing region holds fewer than ``min_points`` cloud points
+    within ``radius`` (m) of the segments from its contact points to their centroid; such a grasp is
+    moved ``step`` (m) per iteration towards the object. Left out: the sampler's defaults
+    (``kinflow.core.train.CONTACT_MIN``, ``CONTACT_RADIUS``, ``CONTACT_LR``: 3 points, 10 mm, 5 mm), which
+    suit a parallel jaw; a hand whose many contact points surround the object asks for more points
+    nearer its fingers, or its samples stop short of the object."""
+
+    min_points: int = Field(ge=1)
+    radius: Pos
+    step: Pos
+
+
 class ReferenceModel(_Model):
     """An independent model of the same hand (e.g. MuJoCo Menagerie) for cross-checks.
 
@@ -202,6 +216,7 @@ class GripperSpec(_Model):
     motion: GraspMotion
     sim: SimParams = SimParams()
     actuators: list[ActuatorSpec] | None = None
+    contact_guidance: ContactGuidance | None = None
     reference: ReferenceModel | None = None
 
     _source: str = PrivateAttr("<memory>")

@@ -90,10 +90,13 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
     collision check, as the reference does. ``contact_guidance`` (on by default; the reference has none): the sampler's
     contact guidance (grasps that would close on nothing are moved towards the object, see
     :func:`kinflow.core.train.make_sampler`); every collision-free grasp is still lift-tested.
-    ``contact_min``, ``contact_radius`` (m), ``contact_lr`` (m per step; None: the sampler's defaults,
-    ``kinflow.core.train.CONTACT_MIN`` …): how the contact guidance decides that a grasp closes on too
-    little (fewer than ``contact_min`` cloud points within ``contact_radius`` of its closing region)
-    and how far it moves such a grasp per step; the ones given are recorded in the report."""
+    ``contact_min``, ``contact_radius`` (m), ``contact_lr`` (m per step; None: the gripper spec's
+    ``contact_guidance``, else the sampler's defaults ``kinflow.core.train.CONTACT_MIN`` …): how the
+    contact guidance decides that a grasp closes on too little (fewer than ``contact_min`` cloud
+    points within ``contact_radius`` of its closing region) and how far it moves such a grasp per
+    step; the ones given are recorded in the report's sampler, and each gripper's row records those
+    it was sampled with (``contact_guidance``: the values and whether they came from an option, its
+    spec or the defaults)."""
     from kinflow.core import Dataset, Layout, registry
     from kinflow.core.train import load_model
     from kinflow.eval import EvalConfig, lift_test, njd_of, success_rate
@@ -178,6 +181,7 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
         d = np.concatenate(dofs_held) if dofs_held else np.zeros((0, spec.n_dofs))
         njd = float(njd_of(spec, d, np.ones(len(d), bool))) if len(d) >= 2 and spec.n_dofs else None
         rows[g] = {"scenes": len(sids), "ungraspable_skipped": len(ungraspable), "lift_tested": tested, "held": held_all, "success_rate": sr.rate,
+                   **({"contact_guidance": _contact_of(spec, contact)} if contact_guidance and spec.contacts else {}),
                    "success_ci95": [sr.low, sr.high], "raw_rate": held_all / max(sampled, 1), "sampled": sampled,
                    "collision_rate": cr.rate, "empty_closing": empty, "njd": njd if njd is None or np.isfinite(njd) else None,
                    "occupied": {"min_points": OCCUPIED, "lift_tested": occ_tested, "held": occ_held},
@@ -190,6 +194,15 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
     atomic_write_bytes(out / "benchmark.json", json.dumps(report, indent=1).encode())
     atomic_write_bytes(out / "benchmark.md", markdown(report).encode())
     return report
+
+
+def _contact_of(spec, given: dict) -> dict:
+    """The contact guidance a gripper was sampled with, and where each setting came from."""
+    from kinflow.core.train import contact_settings
+
+    n, radius, step = contact_settings(spec, **given)
+    source = "option" if given else "spec" if spec.contact_guidance is not None else "default"
+    return {"min_points": n, "radius": radius, "step": step, "from": source}
 
 
 def markdown(report: dict) -> str:
@@ -223,6 +236,12 @@ def markdown(report: dict) -> str:
         lines.append(f"| {g} | {r['scenes']}{skipped} | {100 * r['success_rate']:.1f} % ({100 * lo:.1f}–{100 * hi:.1f}) | {njd} | "
                      f"{100 * r['raw_rate']:.1f} % | {100 * r['collision_rate']:.1f} % | {r['lift_tested']} | "
                      f"{_occupied(r)} |")
+    own = [(g, r["contact_guidance"]) for g, r in report["grippers"].items()
+           if r.get("contact_guidance", {}).get("from") == "spec"]
+    if own:
+        lines += ["", "Contact guidance from the gripper's spec: " + "; ".join(
+            f"{g} to {c['min_points']} cloud points within {1000 * c['radius']:g} mm, {1000 * c['step']:g} mm a step"
+            for g, c in own) + "."]
     lost = [(g, top_reasons(r["lift_outcomes"])) for g, r in report["grippers"].items() if r.get("lift_outcomes")]
     if any(top for _, top in lost):
         lines += ["", "Where the lift-tested grasps were lost (the judge's reasons, most frequent first):", ""]

@@ -144,11 +144,11 @@ def benchmark(
                                           "too few cloud points are moved towards the nearest object points "
                                           "(off: as the reference, which has none)"),
     contact_min: Optional[int] = typer.Option(None, "--contact-min", min=1, help="the contact guidance moves a grasp "
-                                              "whose closing region holds fewer cloud points than this (default 3)"),
+                                              "whose closing region holds fewer cloud points than this (default: the gripper spec's, else 3)"),
     contact_radius: Optional[float] = typer.Option(None, "--contact-radius", help="m: the closing region's radius "
-                                                   "for the contact guidance (default 0.01)"),
+                                                   "for the contact guidance (default: the gripper spec's, else 0.01)"),
     contact_lr: Optional[float] = typer.Option(None, "--contact-lr", help="m the contact guidance moves such a grasp "
-                                               "per step (default 0.005)"),
+                                               "per step (default: the gripper spec's, else 0.005)"),
     quick: bool = typer.Option(False, "--quick", help="short simulations (smoke runs; never in a results table)"),
     all_scenes: bool = typer.Option(False, "--all-scenes", help="also scenes whose data holds no grasp for the "
                                     "gripper (left out by default, as the paper's test set holds graspable objects only)"),

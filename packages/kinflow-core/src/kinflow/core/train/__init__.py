@@ -4,7 +4,16 @@ from ._batch import prepare
 from ._checkpoint import CheckpointError, load_checkpoint, read_meta, save_checkpoint
 from ._config import ConfigError, OptimConfig, TrainConfig
 from ._loss import batch_loss, group_loss
-from ._sample import CONTACT_LR, CONTACT_MIN, CONTACT_RADIUS, assign_objects, closing_occupancy, make_sampler, to_grasp_set
+from ._sample import (
+    CONTACT_LR,
+    CONTACT_MIN,
+    CONTACT_RADIUS,
+    assign_objects,
+    closing_occupancy,
+    contact_settings,
+    make_sampler,
+    to_grasp_set,
+)
 from ._trainer import TrainingStopped, build_model, latest_checkpoint, load_model, optimizer, train, write_checkpoint
 
 __all__ = [
@@ -13,6 +22,7 @@ __all__ = [
     "CONTACT_RADIUS",
     "assign_objects",
     "closing_occupancy",
+    "contact_settings",
     "CheckpointError",
     "ConfigError",
     "OptimConfig",

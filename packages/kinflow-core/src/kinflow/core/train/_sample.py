@@ -32,11 +32,21 @@ def _field(net, feats, gripper: str, joints: bool):
 CONTACT_MIN, CONTACT_RADIUS, CONTACT_LR = 3, 0.01, 0.005
 
 
+def contact_settings(spec, contact_min: int | None = None, contact_radius: float | None = None,
+                     contact_lr: float | None = None) -> tuple[int, float, float]:
+    """The contact guidance's ``(min points, radius m, step m)`` for a gripper: each value given here,
+    else the gripper spec's ``contact_guidance``, else ``CONTACT_MIN``, ``CONTACT_RADIUS``, ``CONTACT_LR``."""
+    cg = spec.contact_guidance
+    return (int(contact_min if contact_min is not None else cg.min_points if cg else CONTACT_MIN),
+            float(contact_radius if contact_radius is not None else cg.radius if cg else CONTACT_RADIUS),
+            float(contact_lr if contact_lr is not None else cg.step if cg else CONTACT_LR))
+
+
 def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), steps: int = 20, method: str = "euler",
                  guidance: float = 2.0, guidance_until: float = 0.8, dummy: str | None = "dummy",
                  collision_guidance: bool = True, collision_start: float = 0.7, collision_points: int = 2048,
                  table_height: float | None = None, table_margin: float = 0.003, contact_guidance: bool = True,
-                 contact_min: int = CONTACT_MIN, contact_radius: float = CONTACT_RADIUS, contact_lr: float = CONTACT_LR,
+                 contact_min: int | None = None, contact_radius: float | None = None, contact_lr: float | None = None,
                  return_path: bool = False):
     """A jitted ``sample(points (P, 3), key) -> (GraspState, path or None)`` for one gripper.
 
@@ -53,8 +63,11 @@ def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), 
     centroid) holds fewer than ``contact_min`` cloud points is moved ``contact_lr`` (m) per
     iteration towards the nearest of them (:func:`kinflow.core.flow.contact_correction`), before
     the collision guidance of the same step; with ``table_height`` the table's points do not count.
-    A gripper without contact points is sampled without it."""
+    A gripper without contact points is sampled without it. ``contact_min``, ``contact_radius`` and
+    ``contact_lr`` left at None come from the gripper spec's ``contact_guidance``, else the defaults
+    (:func:`contact_settings`)."""
     spec = registry.get(gripper)
+    contact_min, contact_radius, contact_lr = contact_settings(spec, contact_min, contact_radius, contact_lr)
     lo, hi = jnp.asarray(spec.lower, jnp.float32), jnp.asarray(spec.upper, jnp.float32)
     use_dummy = dummy is not None and dummy in net.grippers and guidance != 1.0
     cm = collision_model(spec)
