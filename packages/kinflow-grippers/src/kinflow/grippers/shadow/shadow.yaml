@@ -42,6 +42,11 @@ motion:
            RFJ4: 0.0, RFJ3: 1.4, RFJ2: 1.3, RFJ1: 1.3, LFJ5: 0.0, LFJ4: 0.0, LFJ3: 1.4, LFJ2: 1.3, LFJ1: 1.3,
            THJ5: 0.17, THJ4: 1.2, THJ3: 0.0, THJ2: 0.5, THJ1: 0.52}
   close_steps: 300
+contact_guidance:  # as the DEX-EE's: the default (3 points within 1 cm of the five tips' segments) leaves
+  # samples short of the object; the first Shadow model's held-out success 19.8 -> 38.5 % with these
+  min_points: 10
+  radius: 0.005
+  step: 0.01
 sim:
   kp: 1.0
   kv: 0.0
