@@ -36,6 +36,9 @@ def test_grippers_show(capsys):
     assert code == 0
     assert "finger_joint1" in out and "finger_joint2" in out  # DoF and its mimic coupling
     assert "contact candidates" in out
+    assert "sampler's contact guidance: 3 cloud points within 10 mm, 5 mm a step (the defaults)" in out
+    code, out, _ = run(capsys, "grippers", "show", "dexee")
+    assert code == 0 and "sampler's contact guidance: 10 cloud points within 5 mm, 10 mm a step (this spec)" in out
 
 
 def test_render_writes_png_and_run_log(capsys, tmp_path):

@@ -186,6 +186,10 @@ class ContactGuidance(_Model):
     step: Pos
 
 
+# What a spec without ``contact_guidance`` is sampled with (``kinflow.core.train.CONTACT_MIN`` … are these).
+DEFAULT_CONTACT_GUIDANCE = ContactGuidance(min_points=3, radius=0.01, step=0.005)
+
+
 class ReferenceModel(_Model):
     """An independent model of the same hand (e.g. MuJoCo Menagerie) for cross-checks.
 

@@ -98,6 +98,12 @@ def grippers_show(name: str) -> None:
             t.add_row(c.link, str(tuple(round(x, 4) for x in c.point)), str(tuple(round(x, 3) for x in c.normal)))
         console.print(t)
     console.print(f"closing motion: {spec.motion.close_steps} steps; collision primitives: {len(spec.primitives)}")
+    if spec.contacts:
+        from ._gripper_spec import DEFAULT_CONTACT_GUIDANCE
+
+        cg = spec.contact_guidance or DEFAULT_CONTACT_GUIDANCE
+        console.print(f"sampler's contact guidance: {cg.min_points} cloud points within {1000 * cg.radius:g} mm, "
+                      f"{1000 * cg.step:g} mm a step ({'this spec' if spec.contact_guidance else 'the defaults'})")
 
 
 @grippers_app.command("render")

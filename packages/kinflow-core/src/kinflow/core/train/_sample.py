@@ -8,6 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._collision import collision_model
+from .._gripper_spec import DEFAULT_CONTACT_GUIDANCE
 from .._registry import registry
 from .._scene import GraspSet
 from ..flow import (FlowConfig, GraspState, collision_correction, contact_correction, guided, integrate, sample_prior,
@@ -29,7 +30,8 @@ def _field(net, feats, gripper: str, joints: bool):
 
 # The contact guidance's defaults: a grasp closes on too little with fewer than CONTACT_MIN cloud points
 # within CONTACT_RADIUS (m) of its closing region, and is moved CONTACT_LR (m) per step towards them.
-CONTACT_MIN, CONTACT_RADIUS, CONTACT_LR = 3, 0.01, 0.005
+CONTACT_MIN, CONTACT_RADIUS, CONTACT_LR = (DEFAULT_CONTACT_GUIDANCE.min_points, DEFAULT_CONTACT_GUIDANCE.radius,
+                                          DEFAULT_CONTACT_GUIDANCE.step)
 
 
 def contact_settings(spec, contact_min: int | None = None, contact_radius: float | None = None,
