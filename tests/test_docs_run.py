@@ -63,6 +63,7 @@ SIZES = {
     ("train", "--init", "runs/allegro-ft/checkpoints/step_00002000.npz"): "runs/train/checkpoints/step_00000002.npz",
     ("train", "--init", "runs/leap-ft/checkpoints/step_00000809.npz"): "runs/train/checkpoints/step_00000002.npz",
     ("train", "--init", "runs/dexee-ft/checkpoints/step_00000800.npz"): "runs/train/checkpoints/step_00000002.npz",
+    ("train", "--init", "runs/dexee/checkpoints/step_00001500.npz"): "runs/train/checkpoints/step_00000002.npz",
     ("train", "--max-minutes", "60"): "0.01",
     ("train", "--max-minutes", "6"): "0.01",
     ("train", "--max-minutes", "17"): "0.01",
