@@ -234,6 +234,11 @@ def test_a_grippers_spec_sets_its_contact_guidance(trained, tmp_path, monkeypatc
     assert rep["grippers"][g]["contact_guidance"] == {"min_points": 7, "radius": 0.004, "step": 0.02, "from": "spec"}
     assert (f"Contact guidance from the gripper's spec: {g} to 7 cloud points within 4 mm, 20 mm a step."
             in (tmp_path / "spec" / "benchmark.md").read_text())
+    # one option given: it wins, the spec gives the rest, and the header names the option alone
+    one = run_benchmark(ckpt, toy, tmp_path / "one", split=None, quick=True, target=2, batch=4, max_rounds=1, scenes=1,
+                        contact_min=5)
+    assert one["grippers"][g]["contact_guidance"] == {"min_points": 5, "radius": 0.004, "step": 0.02, "from": "spec"}
+    assert "; contact guidance to 5 cloud points, " in (tmp_path / "one" / "benchmark.md").read_text()
 
 
 def test_sample_stores_each_grasps_occupancy_and_min_occupancy_drops_empty_ones(trained, tmp_path):

@@ -289,12 +289,19 @@ def test_a_unit_that_finishes_is_written_even_if_the_run_stops_before_an_earlier
         assert got[rel] == ref[rel], rel
 
 
-def test_process_map_yields_each_result_as_it_finishes():
-    """process_map pairs each result with its job's index, in the order the jobs finish."""
+def test_process_map_yields_each_result_as_it_finishes(tmp_path):
+    """process_map pairs each result with its job's index, in the order the jobs finish: the first
+    job waits (up to 60 s) for a file that the caller writes only once it has the second's result,
+    so a mapper that yielded in job order would get the first job's timeout instead."""
     from kinflow.datagen._grasp_data import process_map
 
-    got = list(process_map(2)(time.sleep, [(4.0,), (0.0,)]))
-    assert got == [(1, None), (0, None)]
+    flag = tmp_path / "second-arrived"
+    wait = f"timeout 60 sh -c 'until [ -e {flag} ]; do sleep 0.05; done'"
+    got = []
+    for i, status in process_map(2)(os.system, [(wait,), ("true",)]):
+        got.append((i, status))
+        flag.touch()
+    assert got == [(1, 0), (0, 0)]
 
 
 def test_units_in_parallel_processes_give_the_same_dataset(reference_dataset, tmp_path):

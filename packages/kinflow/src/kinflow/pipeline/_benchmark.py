@@ -201,7 +201,8 @@ def _contact_of(spec, given: dict) -> dict:
     from kinflow.core.train import contact_settings
 
     n, radius, step = contact_settings(spec, **given)
-    source = "option" if given else "spec" if spec.contact_guidance is not None else "default"
+    source = ("option" if len(given) == 3 else "spec" if spec.contact_guidance is not None
+              else "option" if given else "default")  # "spec": some values are the spec's
     return {"min_points": n, "radius": radius, "step": step, "from": source}
 
 
@@ -217,11 +218,12 @@ def markdown(report: dict) -> str:
         occupancy += "; no collision-aware guidance (the collision check alone filters)"
     if not smp.get("contact_guidance", False):  # reports from before it existed had none
         occupancy += "; no contact guidance"
-    elif any(k in smp for k in ("contact_min", "contact_radius", "contact_lr")):
-        from kinflow.core.train import CONTACT_LR, CONTACT_MIN, CONTACT_RADIUS
-
-        occupancy += (f"; contact guidance to {smp.get('contact_min', CONTACT_MIN)} cloud points within "
-                      f"{1000 * smp.get('contact_radius', CONTACT_RADIUS):g} mm, {1000 * smp.get('contact_lr', CONTACT_LR):g} mm a step")
+    elif any(k in smp for k in ("contact_min", "contact_radius", "contact_lr")):  # the options given, only:
+        # the others are each gripper's own (its spec's or the defaults; its row records them)
+        parts = [f"to {smp['contact_min']} cloud points" if "contact_min" in smp else "",
+                 f"within {1000 * smp['contact_radius']:g} mm" if "contact_radius" in smp else "",
+                 f"{1000 * smp['contact_lr']:g} mm a step" if "contact_lr" in smp else ""]
+        occupancy += "; contact guidance " + ", ".join(p for p in (" ".join(p for p in parts[:2] if p), parts[2]) if p)
     lines = [f"Checkpoint `{report['checkpoint']}` on `{report['data']}` ({'all scenes' if report['split'] is None else report['split'] + ' split'}, "
              f"{report['protocol']} protocol, {report['backend']} judge, sampler {smp['steps']} {smp['method']} steps "
              f"with guidance {smp['guidance']:g}{occupancy}, {report['machine']}, "

@@ -38,10 +38,10 @@ def contact_settings(spec, contact_min: int | None = None, contact_radius: float
                      contact_lr: float | None = None) -> tuple[int, float, float]:
     """The contact guidance's ``(min points, radius m, step m)`` for a gripper: each value given here,
     else the gripper spec's ``contact_guidance``, else ``CONTACT_MIN``, ``CONTACT_RADIUS``, ``CONTACT_LR``."""
-    cg = spec.contact_guidance
-    return (int(contact_min if contact_min is not None else cg.min_points if cg else CONTACT_MIN),
-            float(contact_radius if contact_radius is not None else cg.radius if cg else CONTACT_RADIUS),
-            float(contact_lr if contact_lr is not None else cg.step if cg else CONTACT_LR))
+    cg = spec.contact_guidance or DEFAULT_CONTACT_GUIDANCE
+    return (int(cg.min_points if contact_min is None else contact_min),
+            float(cg.radius if contact_radius is None else contact_radius),
+            float(cg.step if contact_lr is None else contact_lr))
 
 
 def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), steps: int = 20, method: str = "euler",
