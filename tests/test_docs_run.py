@@ -64,6 +64,8 @@ SIZES = {
     ("train", "--init", "runs/leap-ft/checkpoints/step_00000809.npz"): "runs/train/checkpoints/step_00000002.npz",
     ("train", "--init", "runs/dexee-ft/checkpoints/step_00000800.npz"): "runs/train/checkpoints/step_00000002.npz",
     ("train", "--init", "runs/dexee/checkpoints/step_00001500.npz"): "runs/train/checkpoints/step_00000002.npz",
+    ("train", "--init", "runs/dexee2/checkpoints/step_00001500.npz"): "runs/train/checkpoints/step_00000002.npz",
+    ("train", "--init", "runs/shadow/checkpoints/step_00001500.npz"): "runs/train/checkpoints/step_00000002.npz",
     ("train", "--max-minutes", "60"): "0.01",
     ("train", "--max-minutes", "6"): "0.01",
     ("train", "--max-minutes", "17"): "0.01",
@@ -71,6 +73,8 @@ SIZES = {
     ("train", "--max-minutes", "15"): "0.01",
     ("train", "--max-minutes", "9"): "0.01",
     ("train", "--max-minutes", "7"): "0.01",
+    ("train", "--max-minutes", "7.3"): "0.01",
+    ("train", "--max-minutes", "6.1"): "0.01",
     ("sample", "-n", "100"): "4",
     ("sample", "--gripper", "shadow"): "franka",  # the test-size model is trained on the 1-DoF hand only
 }
