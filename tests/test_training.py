@@ -34,6 +34,12 @@ def config(toy, out, **kw):
     return TrainConfig(**{**base, **kw})
 
 
+@pytest.fixture(scope="module")
+def first(toy, tmp_path_factory):
+    """A two-step run of config()'s defaults, the starting point several tests read (one run, not one each)."""
+    return train(config(toy, tmp_path_factory.mktemp("first") / "a", steps=2))
+
+
 def leaves(path):
     with np.load(path, allow_pickle=False) as z:
         return {k: z[k] for k in z.files if k != "meta"}
@@ -50,11 +56,10 @@ def test_resume_is_bit_identical(toy, tmp_path):
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
 
 
-def test_init_starts_from_given_weights_and_exports_weights_only(toy, tmp_path):
+def test_init_starts_from_given_weights_and_exports_weights_only(toy, first, tmp_path):
     from kinflow.core.train import load_model
     from kinflow.core.train._checkpoint import export_weights, read_meta
 
-    first = train(config(toy, tmp_path / "a", steps=2))
     w = export_weights(first["checkpoint"], tmp_path / "w.npz", extra={"results": {"note": "toy"}})
     meta = read_meta(w)
     assert meta["weights_only"] and meta["n_opt"] == 0 and meta["results"] == {"note": "toy"} and meta["step"] == 2
@@ -84,10 +89,9 @@ def _by_path(checkpoint):
     return net, {jax.tree_util.keystr(k): np.asarray(v) for k, v in jax.tree_util.tree_flatten_with_path(params)[0]}
 
 
-def test_init_with_a_new_gripper_keeps_the_shared_network_and_starts_its_embeddings_fresh(toy, tmp_path):
+def test_init_with_a_new_gripper_keeps_the_shared_network_and_starts_its_embeddings_fresh(toy, first, tmp_path):
     """Fine-tuning for a new gripper: a Franka model's weights start a Franka + ViperX run; only the
     ViperX embeddings are new, and one step keeps everything else next to the given weights."""
-    first = train(config(toy, tmp_path / "a", steps=2))
     tuned = train(config(toy, tmp_path / "b", steps=1, seed=2, grippers=["franka", "viperx"]), init=first["checkpoint"])
     scratch = train(config(toy, tmp_path / "s", steps=1, seed=2, grippers=["franka", "viperx"]))
     (net0, a), (net1, b), (_, c) = _by_path(first["checkpoint"]), _by_path(tuned["checkpoint"]), _by_path(scratch["checkpoint"])
@@ -101,7 +105,7 @@ def test_init_with_a_new_gripper_keeps_the_shared_network_and_starts_its_embeddi
     assert all(np.isfinite(b[k]).all() for k in new)
 
 
-def test_models_export_cli_writes_a_weights_only_file(toy, tmp_path):
+def test_models_export_cli_writes_a_weights_only_file(first, tmp_path):
     import json
 
     from typer.testing import CliRunner
@@ -110,7 +114,7 @@ def test_models_export_cli_writes_a_weights_only_file(toy, tmp_path):
     from kinflow.core.train._checkpoint import read_meta
 
     load_command_plugins()
-    ckpt = train(config(toy, tmp_path / "a", steps=1))["checkpoint"]
+    ckpt = first["checkpoint"]
     (tmp_path / "benchmark.json").write_text(json.dumps({"grippers": {"franka": {"success_rate": 0.5}}, "protocol": "reference"}))
     res = CliRunner().invoke(app, ["models", "export", "--checkpoint", str(ckpt), "--results",
                                    str(tmp_path / "benchmark.json"), "-o", str(tmp_path / "m.npz")])
@@ -132,8 +136,8 @@ def test_a_checkpoint_is_a_path_or_an_installed_models_name(tmp_path, monkeypatc
         checkpoint_path("jaws-large", [shipped])
 
 
-def test_checkpoint_errors_name_the_file(toy, tmp_path):
-    r = train(config(toy, tmp_path / "c", steps=2))
+def test_checkpoint_errors_name_the_file(first, tmp_path):
+    r = first
     path = r["checkpoint"]
     data = path.read_bytes()
     bad = tmp_path / "truncated.npz"
@@ -145,11 +149,17 @@ def test_checkpoint_errors_name_the_file(toy, tmp_path):
         load_checkpoint(bad, params)
 
 
-def test_nonfinite_steps_are_skipped_then_stop(toy, tmp_path):
-    cfg = config(toy, tmp_path / "nan", steps=30, optim={**OPTIM, "init_lr": 1e12, "peak_lr": 1e12, "end_lr": 1e12},
-                 nan_patience=3)
+def test_nonfinite_steps_are_skipped_then_stop(toy, first, tmp_path):
+    # a run from weights so large that every step's loss and gradient overflow (finite on disk, as a
+    # checkpoint must be); config()'s optimiser, so the module's compiled training step serves
+    blown = tmp_path / "blown.npz"
+    with np.load(first["checkpoint"], allow_pickle=False) as z:
+        arrays = {k: (z[k] * np.float32(1e30) if k.startswith("p") and z[k].dtype.kind == "f" else z[k]) for k in z.files}
+    assert any(np.abs(a).max() > 1e20 for k, a in arrays.items() if k.startswith("p") and a.size)
+    np.savez(blown, **arrays)
+    cfg = config(toy, tmp_path / "nan", steps=30, nan_patience=3)
     with pytest.raises(TrainingStopped, match="non-finite steps in a row"):
-        train(cfg)
+        train(cfg, init=blown)
 
 
 def test_data_parallel_loss_equals_single_device(toy, tmp_path):
