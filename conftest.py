@@ -41,36 +41,3 @@ def _release_compiled_programs():
     if "jax" in sys.modules:
         sys.modules["jax"].clear_caches()
         gc.collect()
-
-
-# The modules that take longest on 2 cores (minutes each: a demo run, trainings, datagen runs, MJX and
-# Warp compiles), roughly longest first. With `--dist loadscope --no-loadscope-reorder` (pyproject) each
-# worker takes one module at a time in collection order; xdist's default order (most tests first) put
-# these few-test modules last, to run alone at the end while the other worker idled. Started first,
-# the short modules fill in around them.
-_LONG_MODULES = (
-    "packages/kinflow-datagen/tests/test_grasp_data.py",
-    "tests/test_training.py",
-    "tests/test_demo.py",
-    "tests/test_benchmark.py",
-    "packages/kinflow-eval/tests/test_backends.py",
-    "packages/kinflow-core/tests/test_model_flownet.py",
-    "packages/kinflow-eval/tests/test_warp.py",
-    "packages/kinflow-datagen/tests/test_samplers.py",
-    "tests/test_release.py",
-    "packages/kinflow-datagen/tests/test_cli.py",
-    "tests/test_docs_run.py",
-    "plugins/kinflow-gripper-leap/tests/test_generic.py",
-)
-
-
-def pytest_collection_modifyitems(session, config, items):
-    """The long modules first, in _LONG_MODULES' order; every module's tests keep their own order."""
-    rank = {m: i for i, m in enumerate(_LONG_MODULES)}
-    root = str(config.rootpath)
-
-    def key(item):
-        path = os.path.relpath(str(item.path), root).replace(os.sep, "/")
-        return rank.get(path, len(rank))
-
-    items.sort(key=key)  # stable: the rest keep the collection order

@@ -32,44 +32,6 @@ def run_cli(capsys, *args) -> tuple[int, str, str]:
     return code, out.out, out.err
 
 
-def kinflow_in_process(*args, columns: int = 160, env: dict[str, str] | None = None):
-    """``kinflow ARGS`` in this process, as a ``subprocess.run`` result (returncode, stdout, stderr):
-    what ``python -m kinflow.core.cli ARGS`` with ``COLUMNS=columns`` prints and exits with, its
-    error handling and printed warnings included, without a fresh interpreter's imports and without
-    tracing and compiling again the JAX programs this process already has. Usable where ``capsys``
-    is not (module-scoped fixtures). ``env``: environment variables set for the call."""
-    import contextlib
-    import io
-    import subprocess
-    import traceback
-    import warnings
-    from unittest import mock
-
-    from kinflow.core.cli import console, err_console, main
-
-    out, err = io.StringIO(), io.StringIO()
-    env = {"KINFLOW_RUNS": os.environ.get("KINFLOW_RUNS", "runs"), **(env or {}), "COLUMNS": str(columns)}
-    with contextlib.ExitStack() as stack:
-        stack.enter_context(mock.patch.dict(os.environ, env))
-        for c in (console, err_console):  # created at import: as wide as a subprocess's with COLUMNS
-            stack.enter_context(mock.patch.object(c, "_width", columns))
-        stack.enter_context(contextlib.redirect_stdout(out))
-        stack.enter_context(contextlib.redirect_stderr(err))
-        caught = stack.enter_context(warnings.catch_warnings(record=True))
-        warnings.simplefilter("always")
-        try:
-            main([str(a) for a in args])
-            code = 0
-        except SystemExit as e:
-            code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
-        except Exception:  # a subprocess would print its traceback and exit 1
-            traceback.print_exc(file=err)
-            code = 1
-    shown = "".join(f"{w.filename}:{w.lineno}: {w.category.__name__}: {w.message}\n" for w in caught
-                    if not issubclass(w.category, DeprecationWarning))  # as Python prints them to stderr
-    return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue() + shown)
-
-
 def gripper_names() -> list[str]:
     from kinflow.core import registry
 

@@ -7,7 +7,7 @@ from collections import Counter
 
 import numpy as np
 import pytest
-from kinflow_testing import kinflow_in_process, toy_dataset
+from kinflow_testing import toy_dataset
 
 from kinflow.core.model import FlowNetConfig
 from kinflow.core.train import TrainConfig, train
@@ -45,24 +45,29 @@ def test_model_presets():
 
 
 def test_benchmark_cli_writes_the_table(trained, tmp_path):
+    import os
+    import subprocess
+    import sys
+
     toy, ckpt, _ = trained
-    # the command line in this process (the exit codes and what is printed as a subprocess's, see
-    # kinflow_in_process): a fresh interpreter would import and compile everything again
-    env = {"KINFLOW_RUNS": str(tmp_path / "runs")}
-    p = kinflow_in_process("benchmark", "--checkpoint", ckpt, "--data", toy, "--split", "test", "-o", tmp_path / "bench",
-                           "--quick", "--target", "4", "--batch", "8", "--rounds", "1", columns=200, env=env)
+    env = {**os.environ, "KINFLOW_RUNS": str(tmp_path / "runs"), "COLUMNS": "200"}
+    p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "benchmark", "--checkpoint", str(ckpt), "--data", str(toy),
+                        "--split", "test", "-o", str(tmp_path / "bench"), "--quick", "--target", "4", "--batch", "8",
+                        "--rounds", "1"], capture_output=True, text=True, env=env, timeout=600)
     # the toy dataset holds no test scenes: one clear line, exit 2
     assert p.returncode == 2 and "no scenes in split 'test'" in p.stderr + p.stdout, p.stdout[-2000:] + p.stderr[-2000:]
-    p = kinflow_in_process("benchmark", "--checkpoint", ckpt, "--data", toy, "-o", tmp_path / "bad", "--contact-radius", "0",
-                           columns=200, env=env)
+    p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "benchmark", "--checkpoint", str(ckpt), "--data", str(toy),
+                        "-o", str(tmp_path / "bad"), "--contact-radius", "0"], capture_output=True, text=True, env=env,
+                       timeout=600)
     assert p.returncode == 2 and "--contact-radius" in p.stderr + p.stdout and "above 0" in p.stderr + p.stdout, \
         p.stdout[-2000:] + p.stderr[-2000:]
     assert not (tmp_path / "bad").exists()  # refused before anything is written
-    p = kinflow_in_process("benchmark", "--checkpoint", ckpt, "--data", toy, "--split", "all", "-o", tmp_path / "bench",
-                           "--quick", "--target", "4", "--batch", "8", "--rounds", "1", "--scenes", "2", "--steps", "4",
-                           "--method", "heun", "--guidance", "1.5", "--min-occupancy", "1", "--gripper", "franka",
-                           "--no-collision-guidance", "--no-contact-guidance", "--all-scenes", "--contact-min", "10",
-                           "--contact-radius", "0.005", "--contact-lr", "0.01", columns=200, env=env)
+    p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "benchmark", "--checkpoint", str(ckpt), "--data", str(toy),
+                        "--split", "all", "-o", str(tmp_path / "bench"), "--quick", "--target", "4", "--batch", "8",
+                        "--rounds", "1", "--scenes", "2", "--steps", "4", "--method", "heun", "--guidance", "1.5",
+                        "--min-occupancy", "1", "--gripper", "franka", "--no-collision-guidance", "--no-contact-guidance",
+                        "--all-scenes", "--contact-min", "10", "--contact-radius", "0.005", "--contact-lr", "0.01"],
+                       capture_output=True, text=True, env=env, timeout=600)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
     assert "| franka | 2 |" in p.stdout and (tmp_path / "bench" / "benchmark.md").is_file()
     assert list((tmp_path / "runs").glob("benchmark-*.mcap"))
@@ -237,15 +242,19 @@ def test_a_grippers_spec_sets_its_contact_guidance(trained, tmp_path, monkeypatc
 
 
 def test_sample_stores_each_grasps_occupancy_and_min_occupancy_drops_empty_ones(trained, tmp_path):
+    import os
+    import subprocess
+    import sys
+
     from kinflow.core import Dataset, GraspSet
     from kinflow.core.train import closing_occupancy
 
     toy, ckpt, _ = trained
     scene = toy / "scenes" / "scene_000000.json"
-    env = {"KINFLOW_RUNS": str(tmp_path / "runs")}
-    base = ["sample", "--checkpoint", str(ckpt), "--scene", str(scene), "--gripper", "franka", "-n", "16", "--steps", "4"]
-    # `kinflow sample` in this process (see kinflow_in_process): its second run reuses the first's program
-    p = kinflow_in_process(*base, "-o", tmp_path / "all.npz", columns=200, env=env)
+    env = {**os.environ, "KINFLOW_RUNS": str(tmp_path / "runs"), "COLUMNS": "200"}
+    base = [sys.executable, "-m", "kinflow.core.cli", "sample", "--checkpoint", str(ckpt), "--scene", str(scene),
+            "--gripper", "franka", "-n", "16", "--steps", "4"]
+    p = subprocess.run([*base, "-o", str(tmp_path / "all.npz")], capture_output=True, text=True, env=env, timeout=600)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
     every = GraspSet.load(tmp_path / "all.npz")
     ds = Dataset(toy)
@@ -253,7 +262,8 @@ def test_sample_stores_each_grasps_occupancy_and_min_occupancy_drops_empty_ones(
     occ = closing_occupancy(every, ds.cloud("scene_000000").points, table_height=table.height if table else None)
     assert len(every) == 16 and list(every.extra["closing_occupancy"]) == list(occ)
     need = max(1, int(np.median(occ)))
-    p = kinflow_in_process(*base, "--min-occupancy", need, "-o", tmp_path / "kept.npz", columns=200, env=env)
+    p = subprocess.run([*base, "--min-occupancy", str(need), "-o", str(tmp_path / "kept.npz")], capture_output=True,
+                       text=True, env=env, timeout=600)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
     kept = GraspSet.load(tmp_path / "kept.npz")
     assert len(kept) == int((occ >= need).sum()) and (kept.extra["closing_occupancy"] >= need).all()

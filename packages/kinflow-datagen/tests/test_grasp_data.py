@@ -15,7 +15,6 @@ import pytest
 
 from kinflow.core import GraspSet
 from kinflow.core._dataset import Dataset, DatasetError
-from kinflow_testing import kinflow_in_process
 
 # placement grasps are off here (their search is most of a unit's time at this size); the placement
 # tests below run them through a scene unit
@@ -23,17 +22,9 @@ ARGS = ["--gripper", "franka", "--scenes", "2", "--quick", "--candidates", "12",
         "--points", "2000", "--seed", "3", "--keep", "1500", "--test-fraction", "0.1", "--per-placement", "0"]
 
 
-def kinflow(*args, env_extra=None, timeout=900, check=True, subprocess_run=False):
-    """``kinflow ARGS`` as a ``subprocess.run`` result (returncode, stdout, stderr). In this process by
-    default (its error handling and warnings included): a datagen run here reuses the JAX programs
-    the module's earlier runs traced and compiled, where a fresh process starts over (about 10 s of
-    imports, then every program again). ``subprocess_run``: in a process of its own."""
-    if subprocess_run:
-        env = {**os.environ, "KINFLOW_RUNS": os.environ.get("KINFLOW_RUNS", "runs"), "COLUMNS": "160", **(env_extra or {})}
-        p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", *args], capture_output=True, text=True, env=env,
-                           timeout=timeout)
-    else:
-        p = kinflow_in_process(*args)
+def kinflow(*args, env_extra=None, timeout=900, check=True):
+    env = {**os.environ, "KINFLOW_RUNS": os.environ.get("KINFLOW_RUNS", "runs"), "COLUMNS": "160", **(env_extra or {})}
+    p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", *args], capture_output=True, text=True, env=env, timeout=timeout)
     if check:
         assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     return p
@@ -349,8 +340,7 @@ def test_units_in_parallel_processes_give_the_same_dataset(reference_dataset, tm
 def test_ray_local_cluster_gives_the_same_dataset(reference_dataset, tmp_path):
     pytest.importorskip("ray")
     root = tmp_path / "data"
-    kinflow("datagen", *ARGS, "-o", str(root), "--ray", "local", env_extra={"RAY_DISABLE_IMPORT_WARNING": "1"},
-            subprocess_run=True)  # Ray's local cluster lives and ends with its driver process
+    kinflow("datagen", *ARGS, "-o", str(root), "--ray", "local", env_extra={"RAY_DISABLE_IMPORT_WARNING": "1"})
     assert content(root) == content(reference_dataset)
 
 
