@@ -220,10 +220,10 @@ def markdown(report: dict) -> str:
         occupancy += "; no contact guidance"
     elif any(k in smp for k in ("contact_min", "contact_radius", "contact_lr")):  # the options given, only:
         # the others are each gripper's own (its spec's or the defaults; its row records them)
-        parts = [f"to {smp['contact_min']} cloud points" if "contact_min" in smp else "",
-                 f"within {1000 * smp['contact_radius']:g} mm" if "contact_radius" in smp else "",
-                 f"{1000 * smp['contact_lr']:g} mm a step" if "contact_lr" in smp else ""]
-        occupancy += "; contact guidance " + ", ".join(p for p in (" ".join(p for p in parts[:2] if p), parts[2]) if p)
+        where = " ".join(([f"to {smp['contact_min']} cloud points"] if "contact_min" in smp else [])
+                         + ([f"within {1000 * smp['contact_radius']:g} mm"] if "contact_radius" in smp else []))
+        step = f"{1000 * smp['contact_lr']:g} mm a step" if "contact_lr" in smp else ""
+        occupancy += "; contact guidance " + ", ".join(p for p in (where, step) if p)
     lines = [f"Checkpoint `{report['checkpoint']}` on `{report['data']}` ({'all scenes' if report['split'] is None else report['split'] + ' split'}, "
              f"{report['protocol']} protocol, {report['backend']} judge, sampler {smp['steps']} {smp['method']} steps "
              f"with guidance {smp['guidance']:g}{occupancy}, {report['machine']}, "
