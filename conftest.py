@@ -30,6 +30,33 @@ import sys  # noqa: E402
 import pytest  # noqa: E402
 
 
+def _mappings() -> tuple[int, int]:
+    """This process's memory mappings and the kernel's per-process limit (Linux; else (0, 1))."""
+    try:
+        with open("/proc/self/maps", "rb") as f:
+            used = sum(1 for _ in f)
+        with open("/proc/sys/vm/max_map_count") as f:
+            return used, int(f.read())
+    except OSError:
+        return 0, 1
+
+
+def _release():
+    if "jax" in sys.modules:
+        sys.modules["jax"].clear_caches()
+        gc.collect()
+
+
+@pytest.fixture(autouse=True)
+def _release_compiled_programs_when_mappings_run_high():
+    """The same release between two tests of one module once the mappings pass half the limit: a
+    module of many in-process CLI runs (the docs' commands) reaches the limit on its own."""
+    yield
+    used, limit = _mappings()
+    if used > limit // 2:
+        _release()
+
+
 @pytest.fixture(scope="module", autouse=True)
 def _release_compiled_programs():
     """Free every compiled JAX program after each test module. XLA's CPU backend maps a few
@@ -38,6 +65,4 @@ def _release_compiled_programs():
     the next compile fails and the process dies. Programs a later module needs are reloaded from
     the session's persistent compilation cache above."""
     yield
-    if "jax" in sys.modules:
-        sys.modules["jax"].clear_caches()
-        gc.collect()
+    _release()
