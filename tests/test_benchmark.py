@@ -241,6 +241,46 @@ def test_a_grippers_spec_sets_its_contact_guidance(trained, tmp_path, monkeypatc
     assert "; contact guidance to 5 cloud points, " in (tmp_path / "one" / "benchmark.md").read_text()
 
 
+def test_a_grippers_spec_sets_its_collision_guidance(trained, tmp_path, monkeypatch):
+    """A spec's collision_guidance is what the sampler's collision correction runs with when no
+    option is given, the row records it as the spec's and the table names it; an option wins."""
+    import kinflow.core.train._sample as S
+    from kinflow.core import CollisionGuidance, registry
+    from kinflow.pipeline._benchmark import run_benchmark
+
+    from kinflow.core.train import read_meta
+
+    toy, ckpt, _ = trained
+    g = next(n for n in read_meta(ckpt)["grippers"] if registry.get(n).n_dofs)  # the gripper a benchmark judges
+    own = registry.get(g).model_copy(update={"collision_guidance": CollisionGuidance(step=0.003, rot_step=0.03,
+                                                                                     joint_step=0.2, iters=6)})
+    get = registry.get
+    monkeypatch.setattr(registry, "get", lambda name: own if name == g else get(name))
+    seen, correction = [], S.collision_correction
+
+    def spy(cost, **kw):
+        seen.append((kw["lr"], kw["lr_rot"], kw["lr_joint"], kw["iters"]))
+        return correction(cost, **kw)
+
+    monkeypatch.setattr(S, "collision_correction", spy)
+    rep = run_benchmark(ckpt, toy, tmp_path / "spec", split=None, quick=True, target=2, batch=4, max_rounds=1, scenes=1)
+    assert seen and set(seen) == {(0.003, 0.03, 0.2, 6)}
+    assert rep["grippers"][g]["collision_guidance"] == {"step": 0.003, "rot_step": 0.03, "joint_step": 0.2, "iters": 6,
+                                                        "from": "spec"}
+    assert (f"Collision guidance from the gripper's spec: {g} 6 steps of 3 mm, 0.03 rad and 0.2 on the normalised "
+            "joints." in (tmp_path / "spec" / "benchmark.md").read_text())
+    seen.clear()
+    one = run_benchmark(ckpt, toy, tmp_path / "one", split=None, quick=True, target=2, batch=4, max_rounds=1, scenes=1,
+                        collision_iters=2)
+    assert set(seen) == {(0.003, 0.03, 0.2, 2)}
+    assert one["grippers"][g]["collision_guidance"]["iters"] == 2
+    assert one["sampler"]["collision_iters"] == 2
+    assert "; collision guidance iterations 2" in (tmp_path / "one" / "benchmark.md").read_text()
+    with pytest.raises(ValueError, match="collision_lr"):
+        run_benchmark(ckpt, toy, tmp_path / "bad", collision_lr=-1.0, quick=True)
+    assert not (tmp_path / "bad").exists()  # refused before anything is written
+
+
 def test_sample_stores_each_grasps_occupancy_and_min_occupancy_drops_empty_ones(trained, tmp_path):
     import os
     import subprocess

@@ -118,6 +118,29 @@ def test_contact_guidance_is_checked_and_fills_the_sampler_settings(tmp_path):
     assert contact_settings(plain, contact_radius=0.02) == (CONTACT_MIN, 0.02, CONTACT_LR)
 
 
+def test_collision_guidance_is_checked_and_fills_the_sampler_settings(tmp_path):
+    """A spec's collision_guidance: bad values name their field; given values win over the spec's,
+    the spec's over the defaults, which are collision_correction's own."""
+    import inspect
+
+    from kinflow.core.flow import collision_correction
+    from kinflow.core.train import collision_settings
+
+    expect(tmp_path, "greater than 0", "collision_guidance.step",
+           mod(collision_guidance={"step": 0.0, "rot_step": 0.02, "joint_step": 0.1, "iters": 10}))
+    expect(tmp_path, "greater than or equal to 1", "collision_guidance.iters",
+           mod(collision_guidance={"step": 0.002, "rot_step": 0.02, "joint_step": 0.1, "iters": 0}))
+    plain = GripperSpec.from_file(write(tmp_path))
+    (tmp_path / "own").mkdir()
+    own = GripperSpec.from_file(write(tmp_path / "own", mod(
+        collision_guidance={"step": 0.002, "rot_step": 0.02, "joint_step": 0.1, "iters": 10})))
+    d = inspect.signature(collision_correction).parameters
+    assert collision_settings(plain) == (d["lr"].default, d["lr_rot"].default, d["lr_joint"].default, d["iters"].default)
+    assert collision_settings(own) == (0.002, 0.02, 0.1, 10)
+    assert collision_settings(own, collision_iters=4) == (0.002, 0.02, 0.1, 4)
+    assert collision_settings(plain, collision_lr=0.001)[0] == 0.001
+
+
 def test_malformed_urdf(tmp_path):
     expect(tmp_path, "malformed URDF", None, urdf="<robot name='x'><link name='a'>", file="g.urdf")
 

@@ -190,6 +190,25 @@ class ContactGuidance(_Model):
 DEFAULT_CONTACT_GUIDANCE = ContactGuidance(min_points=3, radius=0.01, step=0.005)
 
 
+class CollisionGuidance(_Model):
+    """How far the sampler's collision-aware guidance moves this gripper's penetrating grasps
+    (``kinflow.core.train.make_sampler``, :func:`kinflow.core.flow.collision_correction`): in each of
+    the flow's last steps, ``iters`` normalised gradient steps of ``step`` (m) on the position,
+    ``rot_step`` (rad) on the orientation and ``joint_step`` on the normalised joints (−1…1) against
+    the grasp's penetration of the point cloud. Left out: the sampler's defaults (0.5 mm, 0.005 rad,
+    0.02, 3 iterations), gentle enough that a parallel jaw's samples stay on the object; a hand's
+    samples, whose fingers sink a centimetre or two into the object, need larger steps to get out."""
+
+    step: Pos
+    rot_step: Pos
+    joint_step: Pos
+    iters: int = Field(ge=1)
+
+
+# What a spec without ``collision_guidance`` is sampled with (``collision_correction``'s defaults).
+DEFAULT_COLLISION_GUIDANCE = CollisionGuidance(step=0.0005, rot_step=0.005, joint_step=0.02, iters=3)
+
+
 class ReferenceModel(_Model):
     """An independent model of the same hand (e.g. MuJoCo Menagerie) for cross-checks.
 
@@ -221,6 +240,7 @@ class GripperSpec(_Model):
     sim: SimParams = SimParams()
     actuators: list[ActuatorSpec] | None = None
     contact_guidance: ContactGuidance | None = None
+    collision_guidance: CollisionGuidance | None = None
     reference: ReferenceModel | None = None
 
     _source: str = PrivateAttr("<memory>")

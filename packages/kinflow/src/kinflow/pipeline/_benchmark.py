@@ -71,7 +71,9 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
                   progress=None, all_scenes: bool = False, grasps_dir: str | Path | None = None,
                   steps: int = 20, method: str = "euler", guidance: float = 2.0, min_occupancy: int = 0,
                   collision_guidance: bool = True, contact_guidance: bool = True, contact_min: int | None = None,
-                  contact_radius: float | None = None, contact_lr: float | None = None) -> dict:
+                  contact_radius: float | None = None, contact_lr: float | None = None,
+                  collision_lr: float | None = None, collision_rot_lr: float | None = None,
+                  collision_joint_lr: float | None = None, collision_iters: int | None = None) -> dict:
     """Evaluate ``checkpoint`` on the ``split`` scenes of dataset ``data``; writes
     ``benchmark.json`` and ``benchmark.md`` into ``out`` and returns the JSON's content.
 
@@ -96,7 +98,10 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
     points within ``contact_radius`` of its closing region) and how far it moves such a grasp per
     step; the ones given are recorded in the report's sampler, and each gripper's row records those
     it was sampled with (``contact_guidance``: the values and whether they came from an option, its
-    spec or the defaults)."""
+    spec or the defaults). ``collision_lr`` (m), ``collision_rot_lr`` (rad), ``collision_joint_lr``,
+    ``collision_iters`` (None: the gripper spec's ``collision_guidance``, else the sampler's defaults,
+    :func:`kinflow.core.train.collision_settings`): the collision guidance's gradient steps, recorded
+    the same way (each row's ``collision_guidance``)."""
     from kinflow.core import Dataset, Layout, registry
     from kinflow.core.train import load_model
     from kinflow.eval import EvalConfig, lift_test, njd_of, success_rate
@@ -105,6 +110,12 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
                                  ("contact_lr", contact_lr)) if v is not None}
     if any(not v > 0 for v in contact.values()):  # before anything is written
         raise ValueError(f"contact guidance: contact_min, contact_radius and contact_lr must be above 0 (got {contact})")
+    avoid = {k: v for k, v in (("collision_lr", collision_lr), ("collision_rot_lr", collision_rot_lr),
+                               ("collision_joint_lr", collision_joint_lr), ("collision_iters", collision_iters))
+             if v is not None}
+    if any(not v > 0 for v in avoid.values()):
+        raise ValueError("collision guidance: collision_lr, collision_rot_lr, collision_joint_lr and collision_iters "
+                         f"must be above 0 (got {avoid})")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     net, tcfg, meta = load_model(checkpoint)
@@ -121,7 +132,8 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
         raise ValueError(f"sampler: method must be euler or heun and steps at least 1 (got {method!r}, {steps})")
     if min_occupancy < 0:
         raise ValueError(f"min_occupancy must be at least 0 (got {min_occupancy})")
-    flow = {"steps": steps, "method": method, "guidance": guidance, "contact_guidance": contact_guidance, **contact}
+    flow = {"steps": steps, "method": method, "guidance": guidance, "contact_guidance": contact_guidance, **contact,
+            **avoid}
     sampler = {**flow, "min_occupancy": min_occupancy, "collision_guidance": collision_guidance}
     ecfg = EvalConfig.quick() if quick else EvalConfig()
     rows, per_scene = {}, []
@@ -182,6 +194,7 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
         njd = float(njd_of(spec, d, np.ones(len(d), bool))) if len(d) >= 2 and spec.n_dofs else None
         rows[g] = {"scenes": len(sids), "ungraspable_skipped": len(ungraspable), "lift_tested": tested, "held": held_all, "success_rate": sr.rate,
                    **({"contact_guidance": _contact_of(spec, contact)} if contact_guidance and spec.contacts else {}),
+                   **({"collision_guidance": _avoid_of(spec, avoid)} if collision_guidance else {}),
                    "success_ci95": [sr.low, sr.high], "raw_rate": held_all / max(sampled, 1), "sampled": sampled,
                    "collision_rate": cr.rate, "empty_closing": empty, "njd": njd if njd is None or np.isfinite(njd) else None,
                    "occupied": {"min_points": OCCUPIED, "lift_tested": occ_tested, "held": occ_held},
@@ -206,6 +219,16 @@ def _contact_of(spec, given: dict) -> dict:
     return {"min_points": n, "radius": radius, "step": step, "from": source}
 
 
+def _avoid_of(spec, given: dict) -> dict:
+    """The collision guidance a gripper was sampled with, and where its settings came from."""
+    from kinflow.core.train import collision_settings
+
+    step, rot, joint, iters = collision_settings(spec, **given)
+    source = ("option" if len(given) == 4 else "spec" if spec.collision_guidance is not None
+              else "option" if given else "default")  # "spec": some values are the spec's
+    return {"step": step, "rot_step": rot, "joint_step": joint, "iters": iters, "from": source}
+
+
 def markdown(report: dict) -> str:
     """The benchmark's table, as the paper's Table I plus the raw and collision rates, and the
     lift test's most frequent failure reasons per gripper (reports that record them)."""
@@ -224,6 +247,11 @@ def markdown(report: dict) -> str:
                          + ([f"within {1000 * smp['contact_radius']:g} mm"] if "contact_radius" in smp else []))
         step = f"{1000 * smp['contact_lr']:g} mm a step" if "contact_lr" in smp else ""
         occupancy += "; contact guidance " + ", ".join(p for p in (where, step) if p)
+    given = [f"{label} {smp[k]:g}" for k, label in (("collision_lr", "step (m)"), ("collision_rot_lr", "rotation step (rad)"),
+                                                    ("collision_joint_lr", "joint step"), ("collision_iters", "iterations"))
+             if k in smp]
+    if given and smp.get("collision_guidance") is not False:
+        occupancy += "; collision guidance " + ", ".join(given)
     lines = [f"Checkpoint `{report['checkpoint']}` on `{report['data']}` ({'all scenes' if report['split'] is None else report['split'] + ' split'}, "
              f"{report['protocol']} protocol, {report['backend']} judge, sampler {smp['steps']} {smp['method']} steps "
              f"with guidance {smp['guidance']:g}{occupancy}, {report['machine']}, "
@@ -244,6 +272,12 @@ def markdown(report: dict) -> str:
         lines += ["", "Contact guidance from the gripper's spec: " + "; ".join(
             f"{g} to {c['min_points']} cloud points within {1000 * c['radius']:g} mm, {1000 * c['step']:g} mm a step"
             for g, c in own) + "."]
+    avoid = [(g, r["collision_guidance"]) for g, r in report["grippers"].items()
+             if r.get("collision_guidance", {}).get("from") == "spec"]
+    if avoid:
+        lines += ["", "Collision guidance from the gripper's spec: " + "; ".join(
+            f"{g} {c['iters']} steps of {1000 * c['step']:g} mm, {c['rot_step']:g} rad and {c['joint_step']:g} "
+            "on the normalised joints" for g, c in avoid) + "."]
     lost = [(g, top_reasons(r["lift_outcomes"])) for g, r in report["grippers"].items() if r.get("lift_outcomes")]
     if any(top for _, top in lost):
         lines += ["", "Where the lift-tested grasps were lost (the judge's reasons, most frequent first):", ""]

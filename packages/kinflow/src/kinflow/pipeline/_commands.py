@@ -149,6 +149,14 @@ def benchmark(
                                                    "for the contact guidance (default: the gripper spec's, else 0.01)"),
     contact_lr: Optional[float] = typer.Option(None, "--contact-lr", help="m the contact guidance moves such a grasp "
                                                "per step (default: the gripper spec's, else 0.005)"),
+    collision_lr: Optional[float] = typer.Option(None, "--collision-lr", help="m the collision guidance moves a "
+                                                 "penetrating grasp per gradient step (default: the gripper spec's, else 0.0005)"),
+    collision_rot_lr: Optional[float] = typer.Option(None, "--collision-rot-lr", help="rad the collision guidance "
+                                                     "turns it per step (default: the gripper spec's, else 0.005)"),
+    collision_joint_lr: Optional[float] = typer.Option(None, "--collision-joint-lr", help="the collision guidance's "
+                                                       "step on the normalised joints (default: the gripper spec's, else 0.02)"),
+    collision_iters: Optional[int] = typer.Option(None, "--collision-iters", min=1, help="the collision guidance's "
+                                                  "gradient steps per flow step (default: the gripper spec's, else 3)"),
     quick: bool = typer.Option(False, "--quick", help="short simulations (smoke runs; never in a results table)"),
     all_scenes: bool = typer.Option(False, "--all-scenes", help="also scenes whose data holds no grasp for the "
                                     "gripper (left out by default, as the paper's test set holds graspable objects only)"),
@@ -173,8 +181,11 @@ def benchmark(
                 "rounds": rounds, "seed": seed, "quick": quick, "grippers": names, "all_scenes": all_scenes,
                 "steps": steps, "method": method, "guidance": guidance, "min_occupancy": min_occupancy,
                 "collision_guidance": collision_guidance, "contact_guidance": contact_guidance,
-                "contact_min": contact_min, "contact_radius": contact_radius, "contact_lr": contact_lr}
-    for name, v in (("--contact-radius", contact_radius), ("--contact-lr", contact_lr)):
+                "contact_min": contact_min, "contact_radius": contact_radius, "contact_lr": contact_lr,
+                "collision_lr": collision_lr, "collision_rot_lr": collision_rot_lr,
+                "collision_joint_lr": collision_joint_lr, "collision_iters": collision_iters}
+    for name, v in (("--contact-radius", contact_radius), ("--contact-lr", contact_lr), ("--collision-lr", collision_lr),
+                    ("--collision-rot-lr", collision_rot_lr), ("--collision-joint-lr", collision_joint_lr)):
         if v is not None and not v > 0:
             raise typer.BadParameter(f"must be above 0 (got {v})", param_hint=name)
     with run_log("benchmark", settings) as log, Progress(TextColumn("{task.description}"), BarColumn(),
@@ -191,7 +202,9 @@ def benchmark(
                                all_scenes=all_scenes, steps=steps, method=method, guidance=guidance,
                                min_occupancy=min_occupancy, collision_guidance=collision_guidance,
                                contact_guidance=contact_guidance, contact_min=contact_min,
-                               contact_radius=contact_radius, contact_lr=contact_lr)
+                               contact_radius=contact_radius, contact_lr=contact_lr, collision_lr=collision_lr,
+                               collision_rot_lr=collision_rot_lr, collision_joint_lr=collision_joint_lr,
+                               collision_iters=collision_iters)
         log.event("benchmark", "done", **{k: v for k, v in report.items() if k != "scenes"})
     from ._benchmark import markdown
 

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from .._collision import collision_model
-from .._gripper_spec import DEFAULT_CONTACT_GUIDANCE
+from .._gripper_spec import DEFAULT_COLLISION_GUIDANCE, DEFAULT_CONTACT_GUIDANCE
 from .._registry import registry
 from .._scene import GraspSet
 from ..flow import (FlowConfig, GraspState, collision_correction, contact_correction, guided, integrate, sample_prior,
@@ -44,16 +46,32 @@ def contact_settings(spec, contact_min: int | None = None, contact_radius: float
             float(cg.step if contact_lr is None else contact_lr))
 
 
+def collision_settings(spec, collision_lr: float | None = None, collision_rot_lr: float | None = None,
+                       collision_joint_lr: float | None = None, collision_iters: int | None = None
+                       ) -> tuple[float, float, float, int]:
+    """The collision guidance's ``(step m, rotation step rad, joint step, iterations)`` for a gripper:
+    each value given here, else the gripper spec's ``collision_guidance``, else
+    ``DEFAULT_COLLISION_GUIDANCE`` (:func:`kinflow.core.flow.collision_correction`'s defaults)."""
+    cg = spec.collision_guidance or DEFAULT_COLLISION_GUIDANCE
+    return (float(cg.step if collision_lr is None else collision_lr),
+            float(cg.rot_step if collision_rot_lr is None else collision_rot_lr),
+            float(cg.joint_step if collision_joint_lr is None else collision_joint_lr),
+            int(cg.iters if collision_iters is None else collision_iters))
+
+
 def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), steps: int = 20, method: str = "euler",
                  guidance: float = 2.0, guidance_until: float = 0.8, dummy: str | None = "dummy",
                  collision_guidance: bool = True, collision_start: float = 0.7, collision_points: int = 2048,
                  table_height: float | None = None, table_margin: float = 0.003, contact_guidance: bool = True,
                  contact_min: int | None = None, contact_radius: float | None = None, contact_lr: float | None = None,
+                 collision_lr: float | None = None, collision_rot_lr: float | None = None,
+                 collision_joint_lr: float | None = None, collision_iters: int | None = None,
                  return_path: bool = False):
     """A jitted ``sample(points (P, 3), key) -> (GraspState, path or None)`` for one gripper.
 
-    The network enters the compiled program as an argument, not as constants: two trained models
-    of the same configuration share one program (and JAX's persistent compilation cache).
+    The network and the table's height enter the compiled program as arguments, not as constants:
+    samplers of the same settings share one program in this process (two trained models of one
+    configuration, every scene of a benchmark) and in JAX's persistent compilation cache.
 
     ``table_height`` (scene-frame z of the support plane, e.g. ``scene.table.height``): with
     collision guidance on, grasps are also kept ``table_margin`` above that plane (closed-form lift
@@ -67,21 +85,56 @@ def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), 
     the collision guidance of the same step; with ``table_height`` the table's points do not count.
     A gripper without contact points is sampled without it. ``contact_min``, ``contact_radius`` and
     ``contact_lr`` left at None come from the gripper spec's ``contact_guidance``, else the defaults
-    (:func:`contact_settings`)."""
+    (:func:`contact_settings`).
+
+    ``collision_lr`` (m), ``collision_rot_lr`` (rad), ``collision_joint_lr`` (normalised joints) and
+    ``collision_iters``: the collision guidance's gradient steps per flow step
+    (:func:`kinflow.core.flow.collision_correction`); left at None they come from the gripper spec's
+    ``collision_guidance``, else the defaults (:func:`collision_settings`)."""
     spec = registry.get(gripper)
     contact_min, contact_radius, contact_lr = contact_settings(spec, contact_min, contact_radius, contact_lr)
-    lo, hi = jnp.asarray(spec.lower, jnp.float32), jnp.asarray(spec.upper, jnp.float32)
+    avoid = collision_settings(spec, collision_lr, collision_rot_lr, collision_joint_lr, collision_iters)
     use_dummy = dummy is not None and dummy in net.grippers and guidance != 1.0
+    settings = (gripper, spec.model_dump_json(), int(n), flow, int(steps), method, float(guidance),
+                float(guidance_until), dummy if use_dummy else None, bool(collision_guidance), float(collision_start),
+                int(collision_points), table_height is not None, float(table_margin), bool(contact_guidance),
+                contact_min, contact_radius, contact_lr, avoid, bool(return_path))
+    compiled = _PROGRAMS.pop(settings, None)
+    if compiled is None:
+        compiled = eqx.filter_jit(_sample_fn(gripper, spec, *settings[2:]))
+    _PROGRAMS[settings] = compiled  # the most recently used last
+    while len(_PROGRAMS) > _MAX_PROGRAMS:
+        _PROGRAMS.popitem(last=False)
+    table = jnp.asarray(0.0 if table_height is None else table_height, jnp.float32)
+
+    def sampler(points, key):
+        return compiled(net, points, table, key)
+
+    sampler.lower = lambda points, key: compiled.lower(net, points, table, key)  # the program, for inspection
+    return sampler
+
+
+# Samplers of the same settings (the table's height aside: it is an argument) share one traced and
+# compiled program in this process, e.g. every scene of a benchmark, or two models of one config.
+_PROGRAMS: OrderedDict = OrderedDict()
+_MAX_PROGRAMS = 16
+
+
+def _sample_fn(gripper, spec, n, flow, steps, method, guidance, guidance_until, dummy, collision_guidance, collision_start,
+               collision_points, has_table, table_margin, contact_guidance, contact_min, contact_radius, contact_lr,
+               avoid_steps, return_path):
+    """The sampling function of :func:`make_sampler`'s settings: ``sample(net, points, table, key)``."""
+    lo, hi = jnp.asarray(spec.lower, jnp.float32), jnp.asarray(spec.upper, jnp.float32)
     cm = collision_model(spec)
     contacts_in_base = _contacts_in_base(spec)
 
-    def sample(net, points, key):
+    def sample(net, points, table_height, key):
         feats = net.encode_scene(points)
         centre = jnp.mean(points, axis=0)
         k0, kc = jax.random.split(key)
         x0 = sample_prior(k0, n, spec.n_dofs, centre, flow)
         field = _field(net, feats, gripper, True)
-        if use_dummy:
+        if dummy is not None:
             field = guided(field, _field(net, feats, dummy, False), guidance, guidance_until)
         correction = None
         sub = points[jax.random.choice(kc, points.shape[0], (min(collision_points, points.shape[0]),), replace=False)]
@@ -93,18 +146,19 @@ def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), 
                 return cm.penetration_cost(T, q, sub)
 
             depth = None
-            if table_height is not None:
+            if has_table:
 
                 def depth(x: GraspState):
                     T = jnp.eye(4, dtype=x.p.dtype).at[:3, :3].set(x.R).at[:3, 3].set(x.p)
                     q = lo + (x.u + 1.0) * 0.5 * (hi - lo)
                     return table_height + table_margin - jnp.min(cm.lowest_points(T, q))
 
-            one = collision_correction(cost, start=collision_start, depth_below=depth)
+            step, rot_step, joint_step, iters = avoid_steps
+            one = collision_correction(cost, start=collision_start, lr=step, lr_rot=rot_step, lr_joint=joint_step,
+                                       iters=iters, depth_below=depth)
             correction = jax.vmap(one, in_axes=(0, None))
         if contact_guidance and spec.contacts:
-            counted = (sub[:, 2] > table_height + OCCUPANCY_TABLE_MARGIN) if table_height is not None else jnp.ones(
-                sub.shape[0], bool)
+            counted = (sub[:, 2] > table_height + OCCUPANCY_TABLE_MARGIN) if has_table else jnp.ones(sub.shape[0], bool)
 
             def pull(x: GraspState):  # (mean distance of the nearest counted points, closes on too few)
                 q = lo + (x.u + 1.0) * 0.5 * (hi - lo)
@@ -120,13 +174,7 @@ def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), 
         return integrate(field, x0, steps=steps, method=method, t_max=flow.t_max, correction=correction,
                          return_path=return_path)
 
-    compiled = eqx.filter_jit(sample)
-
-    def sampler(points, key):
-        return compiled(net, points, key)
-
-    sampler.lower = lambda points, key: compiled.lower(net, points, key)  # the program, for inspection
-    return sampler
+    return sample
 
 
 def to_grasp_set(gripper: str, state: GraspState, path: GraspState | None = None, scene_id: str = "",

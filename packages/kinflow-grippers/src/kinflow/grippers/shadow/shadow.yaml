@@ -47,6 +47,12 @@ contact_guidance:  # as the DEX-EE's: the default (3 points within 1 cm of the f
   min_points: 10
   radius: 0.005
   step: 0.01
+collision_guidance:  # as the DEX-EE's: its samples' fingers sink 1-2 cm into the object, which the default
+  # steps cannot undo (3 held-out scenes: 2 -> 46 of 300 samples collision-free, 1 -> 27 held)
+  step: 0.002
+  rot_step: 0.02
+  joint_step: 0.1
+  iters: 10
 sim:
   kp: 1.0
   kv: 0.0
