@@ -66,7 +66,9 @@ def test_benchmark_cli_writes_the_table(trained, tmp_path):
                         "--split", "all", "-o", str(tmp_path / "bench"), "--quick", "--target", "4", "--batch", "8",
                         "--rounds", "1", "--scenes", "2", "--steps", "4", "--method", "heun", "--guidance", "1.5",
                         "--min-occupancy", "1", "--gripper", "franka", "--no-collision-guidance", "--no-contact-guidance",
-                        "--all-scenes", "--contact-min", "10", "--contact-radius", "0.005", "--contact-lr", "0.01"],
+                        "--all-scenes", "--contact-min", "10", "--contact-radius", "0.005", "--contact-lr", "0.01",
+                        "--collision-lr", "0.002", "--collision-rot-lr", "0.02", "--collision-joint-lr", "0.1",
+                        "--collision-iters", "10"],
                        capture_output=True, text=True, env=env, timeout=600)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
     assert "| franka | 2 |" in p.stdout and (tmp_path / "bench" / "benchmark.md").is_file()
@@ -78,9 +80,11 @@ def test_benchmark_cli_writes_the_table(trained, tmp_path):
     md = (tmp_path / "bench" / "benchmark.md").read_text()
     assert rep["sampler"] == {"steps": 4, "method": "heun", "guidance": 1.5, "contact_guidance": False,
                               "min_occupancy": 1, "collision_guidance": False, "contact_min": 10,
-                              "contact_radius": 0.005, "contact_lr": 0.01} \
+                              "contact_radius": 0.005, "contact_lr": 0.01, "collision_lr": 0.002,
+                              "collision_rot_lr": 0.02, "collision_joint_lr": 0.1, "collision_iters": 10} \
         and "4 heun steps with guidance 1.5; lift-tested only where at least 1 cloud points" in md \
-        and "no collision-aware guidance (the collision check alone filters); no contact guidance" in md
+        and "no collision-aware guidance (the collision check alone filters); no contact guidance" in md \
+        and "collision_guidance" not in r and "collision guidance step" not in md  # its steps matter only when on
     for s in rows:  # one round of 8, the first 4 collision-free ones with a point in their closing region lift-tested
         assert s["sampled"] == 8 and s["lift_tested"] == min(4, s["collision_free"] - s["empty_closing"])
         assert s["held"] <= s["lift_tested"]

@@ -66,6 +66,8 @@ SIZES = {
     ("train", "--init", "runs/dexee/checkpoints/step_00001500.npz"): "runs/train/checkpoints/step_00000002.npz",
     ("train", "--init", "runs/dexee2/checkpoints/step_00001500.npz"): "runs/train/checkpoints/step_00000002.npz",
     ("train", "--init", "runs/shadow/checkpoints/step_00001500.npz"): "runs/train/checkpoints/step_00000002.npz",
+    ("train", "--init", "runs/dx-gpu/checkpoints/step_00000442.npz"): "runs/train/checkpoints/step_00000002.npz",
+    ("train", "--init", "runs/dx-gpu2/checkpoints/step_00000600.npz"): "runs/train/checkpoints/step_00000002.npz",
     ("train", "--max-minutes", "60"): "0.01",
     ("train", "--max-minutes", "6"): "0.01",
     ("train", "--max-minutes", "17"): "0.01",
@@ -75,6 +77,8 @@ SIZES = {
     ("train", "--max-minutes", "7"): "0.01",
     ("train", "--max-minutes", "7.3"): "0.01",
     ("train", "--max-minutes", "6.1"): "0.01",
+    ("train", "--max-minutes", "7.45"): "0.01",
+    ("train", "--max-minutes", "7.87"): "0.01",
     ("sample", "-n", "100"): "4",
     ("sample", "--gripper", "shadow"): "franka",  # the test-size model is trained on the 1-DoF hand only
 }

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import resource
 import time
-from collections import OrderedDict
 from pathlib import Path
 from typing import Callable
 
@@ -86,24 +85,6 @@ def make_step(cfg: TrainConfig, tx, static):
     return step
 
 
-# Training runs of the same model, gripper specs, flow and optimiser settings in one process share
-# one traced and compiled step (a resumed run, the next fine-tune of a sweep); the network's
-# arrays are arguments, so only its structure is part of the program.
-_STEPS: OrderedDict = OrderedDict()
-_MAX_STEPS = 8
-
-
-def _cached_step(cfg: TrainConfig, names: list[str], tx, sched, static):
-    """``(tx, sched, static, step)``: the given ones with a new step, or an earlier run's of the same settings."""
-    key = (cfg.model.model_dump_json(), cfg.flow, cfg.optim.model_dump_json(),
-           tuple((n, registry.get(n).model_dump_json()) for n in names))
-    hit = _STEPS.pop(key, None) or (tx, sched, static, make_step(cfg, tx, static))
-    _STEPS[key] = hit
-    while len(_STEPS) > _MAX_STEPS:
-        _STEPS.popitem(last=False)
-    return hit
-
-
 def _memory() -> dict:
     try:
         stats = jax.devices()[0].memory_stats() or {}
@@ -174,7 +155,7 @@ def train(cfg: TrainConfig, *, resume: bool = False, log=None, progress: Callabl
             log.event("init", f"weights from {init}" + (f"; new grippers {new} start fresh" if new else ""),
                       path=str(init), step=int(meta.get("step", 0)), grippers=src, new_grippers=new, fresh=fresh)
     mesh = _mesh() if cfg.data_parallel == "auto" else None
-    tx, sched, static, step_fn = _cached_step(cfg, names, tx, sched, static)
+    step_fn = make_step(cfg, tx, static)
     batches = ds.batches(units_per_gripper=cfg.units_per_gripper, grasps_per_scene=cfg.grasps_per_scene,
                          grippers=[n for n in data_grippers if n in ds.grippers], seed=cfg.seed, start=start,
                          min_held=cfg.min_scene_grasps)

@@ -50,12 +50,6 @@ contact_guidance:  # 18 contact points around the object: the default 3 points w
   min_points: 10
   radius: 0.005
   step: 0.01
-collision_guidance:  # the default steps (0.5 mm, 3 per flow step) leave most samples' fingers in the object;
-  # 4x the steps, 10 per flow step: on 3 held-out scenes 49 -> 170 of 300 samples collision-free, 16 -> 73 held
-  step: 0.002
-  rot_step: 0.02
-  joint_step: 0.1
-  iters: 10
 sim:  # per-joint gains are in actuators; these are the shared contact / joint parameters
   kp: 2.5
   kv: 0.02

@@ -47,10 +47,11 @@ contact_guidance:  # as the DEX-EE's: the default (3 points within 1 cm of the f
   min_points: 10
   radius: 0.005
   step: 0.01
-collision_guidance:  # as the DEX-EE's: its samples' fingers sink 1-2 cm into the object, which the default
-  # steps cannot undo (3 held-out scenes: 2 -> 46 of 300 samples collision-free, 1 -> 27 held)
-  step: 0.002
-  rot_step: 0.02
+collision_guidance:  # its samples' fingers sink 1-2 cm into the object, which the default joint steps (3 of 0.02)
+  # cannot undo: 10 of 0.1 on the joints (hand moved as by default) lift-test 225 grasps of 5,000 samples on
+  # 10 held-out scenes, not 52; held 20 -> 98, success 38.5 -> 43.6 % (docs/results.md)
+  step: 0.0005
+  rot_step: 0.005
   joint_step: 0.1
   iters: 10
 sim:
