@@ -104,12 +104,13 @@ def grippers_show(name: str) -> None:
         cg = spec.contact_guidance or DEFAULT_CONTACT_GUIDANCE
         console.print(f"sampler's contact guidance: {cg.min_points} cloud points within {1000 * cg.radius:g} mm, "
                       f"{1000 * cg.step:g} mm a step ({'this spec' if spec.contact_guidance else 'the defaults'})")
-    from ._gripper_spec import DEFAULT_COLLISION_GUIDANCE
+    if spec.primitives:  # the guidance moves grasps whose primitives penetrate the cloud
+        from ._gripper_spec import DEFAULT_COLLISION_GUIDANCE
 
-    av = spec.collision_guidance or DEFAULT_COLLISION_GUIDANCE
-    console.print(f"sampler's collision guidance: {av.iters} steps of {1000 * av.step:g} mm, {av.rot_step:g} rad and "
-                  f"{av.joint_step:g} on the normalised joints per flow step "
-                  f"({'this spec' if spec.collision_guidance else 'the defaults'})")
+        av = spec.collision_guidance or DEFAULT_COLLISION_GUIDANCE
+        console.print(f"sampler's collision guidance: {av.iters} steps of {1000 * av.step:g} mm, {av.rot_step:g} rad "
+                      f"and {av.joint_step:g} on the normalised joints per flow step "
+                      f"({'this spec' if spec.collision_guidance else 'the defaults'})")
 
 
 @grippers_app.command("render")

@@ -209,14 +209,19 @@ def run_benchmark(checkpoint: str | Path, data: str | Path, out: str | Path, *, 
     return report
 
 
+def _source(given: dict, fields: int, in_spec: bool) -> str:
+    """Where a gripper's guidance settings came from: every one an option, the spec (some values
+    at least), some options over the defaults, or the defaults."""
+    return "option" if len(given) == fields else "spec" if in_spec else "option" if given else "default"
+
+
 def _contact_of(spec, given: dict) -> dict:
     """The contact guidance a gripper was sampled with, and where each setting came from."""
     from kinflow.core.train import contact_settings
 
     n, radius, step = contact_settings(spec, **given)
-    source = ("option" if len(given) == 3 else "spec" if spec.contact_guidance is not None
-              else "option" if given else "default")  # "spec": some values are the spec's
-    return {"min_points": n, "radius": radius, "step": step, "from": source}
+    return {"min_points": n, "radius": radius, "step": step,
+            "from": _source(given, 3, spec.contact_guidance is not None)}
 
 
 def _avoid_of(spec, given: dict) -> dict:
@@ -224,9 +229,8 @@ def _avoid_of(spec, given: dict) -> dict:
     from kinflow.core.train import collision_settings
 
     step, rot, joint, iters = collision_settings(spec, **given)
-    source = ("option" if len(given) == 4 else "spec" if spec.collision_guidance is not None
-              else "option" if given else "default")  # "spec": some values are the spec's
-    return {"step": step, "rot_step": rot, "joint_step": joint, "iters": iters, "from": source}
+    return {"step": step, "rot_step": rot, "joint_step": joint, "iters": iters,
+            "from": _source(given, 4, spec.collision_guidance is not None)}
 
 
 def markdown(report: dict) -> str:

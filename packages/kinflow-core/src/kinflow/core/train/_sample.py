@@ -95,13 +95,13 @@ def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), 
     contact_min, contact_radius, contact_lr = contact_settings(spec, contact_min, contact_radius, contact_lr)
     avoid = collision_settings(spec, collision_lr, collision_rot_lr, collision_joint_lr, collision_iters)
     use_dummy = dummy is not None and dummy in net.grippers and guidance != 1.0
-    settings = (gripper, spec.model_dump_json(), int(n), flow, int(steps), method, float(guidance),
+    settings = (gripper, spec.source, spec.model_dump_json(), int(n), flow, int(steps), method, float(guidance),
                 float(guidance_until), dummy if use_dummy else None, bool(collision_guidance), float(collision_start),
                 int(collision_points), table_height is not None, float(table_margin), bool(contact_guidance),
                 contact_min, contact_radius, contact_lr, avoid, bool(return_path))
     compiled = _PROGRAMS.pop(settings, None)
     if compiled is None:
-        compiled = eqx.filter_jit(_sample_fn(gripper, spec, *settings[2:]))
+        compiled = eqx.filter_jit(_sample_fn(gripper, spec, *settings[3:]))
     _PROGRAMS[settings] = compiled  # the most recently used last
     while len(_PROGRAMS) > _MAX_PROGRAMS:
         _PROGRAMS.popitem(last=False)
@@ -114,8 +114,8 @@ def make_sampler(net, gripper: str, *, n: int, flow: FlowConfig = FlowConfig(), 
     return sampler
 
 
-# Samplers of the same settings (the table's height aside: it is an argument) share one traced and
-# compiled program in this process, e.g. every scene of a benchmark, or two models of one config.
+# Samplers of the same settings and gripper spec (its file and fields; the table's height aside: it is
+# an argument) share one traced and compiled program in this process, e.g. every scene of a benchmark, or two models of one config.
 _PROGRAMS: OrderedDict = OrderedDict()
 _MAX_PROGRAMS = 16
 
