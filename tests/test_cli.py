@@ -63,3 +63,25 @@ def test_unknown_gripper_is_one_clear_line(capsys):
 def test_bad_config_value(capsys, tmp_path):
     code, _, err = run(capsys, "grippers", "render", "franka", "--config", "halfway", "-o", str(tmp_path / "x.png"))
     assert code == 2 and "unknown configuration 'halfway'" in err
+
+
+def test_plugins_add_their_commands_once_per_process(capsys):
+    """In-process ``main()`` calls (tests, notebooks) reuse the commands the plugins added: the
+    command tree stays the same size, so typer's rebuild of it on every call does not grow."""
+    import typer.main
+
+    from kinflow.core import cli
+
+    def size(cmd) -> int:
+        return 1 + sum(size(c) for c in getattr(cmd, "commands", {}).values())
+
+    assert run(capsys, "grippers", "list")[0] == 0
+    first = ([g.name for g in cli.app.registered_groups], [c.name for c in cli.app.registered_commands],
+             size(typer.main.get_command(cli.app)))
+    assert "datagen" in first[1] and "eval" in first[0]  # the plugins' commands are there
+    for _ in range(3):
+        assert run(capsys, "grippers", "list")[0] == 0
+    again = ([g.name for g in cli.app.registered_groups], [c.name for c in cli.app.registered_commands],
+             size(typer.main.get_command(cli.app)))
+    assert again == first
+    assert cli.load_command_plugins() == cli.load_command_plugins(cli.app) and "datagen" in cli.load_command_plugins()

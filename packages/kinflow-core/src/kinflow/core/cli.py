@@ -6,6 +6,7 @@ import importlib.metadata as md
 import os
 import sys
 import warnings
+import weakref
 from pathlib import Path
 from typing import Optional
 
@@ -182,13 +183,25 @@ def view(
 
 
 # ---------------------------------------------------------------------------------- plugins
+_COMMAND_PLUGINS: "weakref.WeakKeyDictionary[typer.Typer, tuple[list[str], list[str]]]" = weakref.WeakKeyDictionary()
+
+
 def load_command_plugins(target: typer.Typer = app) -> list[str]:
-    """Let every installed ``kinflow.commands`` plugin add its sub-commands; report broken ones."""
+    """Let every installed ``kinflow.commands`` plugin add its sub-commands; report broken ones.
+
+    Each app gets them once per process: a later call (a second in-process ``main()``) reports the
+    same plugins and warnings without adding the sub-commands again, so the command tree, and the
+    time typer takes to build it on every call, does not grow with the calls."""
+    if target in _COMMAND_PLUGINS:
+        loaded, skipped = _COMMAND_PLUGINS[target]
+        for line in skipped:
+            err_console.print(line)
+        return list(loaded)
     import pluggy
 
     pm = pluggy.PluginManager(PROJECT)
     pm.add_hookspecs(CommandHooks)
-    loaded = []
+    loaded, skipped = [], []
     for ep in sorted(md.entry_points(group=COMMAND_GROUP), key=lambda e: e.name):
         try:
             plugin = ep.load()
@@ -198,8 +211,10 @@ def load_command_plugins(target: typer.Typer = app) -> list[str]:
                     impl.function(app=target)
             loaded.append(ep.name)
         except Exception as exc:
-            err_console.print(f"[yellow]warning[/]: skipped command plugin '{ep.name}' ({ep.value}): {type(exc).__name__}: {exc}")
-    return loaded
+            skipped.append(f"[yellow]warning[/]: skipped command plugin '{ep.name}' ({ep.value}): {type(exc).__name__}: {exc}")
+            err_console.print(skipped[-1])
+    _COMMAND_PLUGINS[target] = (loaded, skipped)
+    return list(loaded)
 
 
 def main(argv: Optional[list[str]] = None) -> None:
