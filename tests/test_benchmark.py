@@ -7,7 +7,7 @@ from collections import Counter
 
 import numpy as np
 import pytest
-from kinflow_testing import toy_dataset
+from kinflow_testing import run_cli, toy_dataset
 
 from kinflow.core.model import FlowNetConfig
 from kinflow.core.train import TrainConfig, train
@@ -44,34 +44,26 @@ def test_model_presets():
     assert np.all(np.diff((small.n_points, *small.stage_points)) < 0)
 
 
-def test_benchmark_cli_writes_the_table(trained, tmp_path):
-    import os
-    import subprocess
-    import sys
-
+def test_benchmark_cli_writes_the_table(trained, tmp_path, capsys, monkeypatch):
     toy, ckpt, _ = trained
-    env = {**os.environ, "KINFLOW_RUNS": str(tmp_path / "runs"), "COLUMNS": "200"}
-    p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "benchmark", "--checkpoint", str(ckpt), "--data", str(toy),
-                        "--split", "test", "-o", str(tmp_path / "bench"), "--quick", "--target", "4", "--batch", "8",
-                        "--rounds", "1"], capture_output=True, text=True, env=env, timeout=600)
+    monkeypatch.setenv("KINFLOW_RUNS", str(tmp_path / "runs"))
+    monkeypatch.setenv("COLUMNS", "200")
+    base = ["benchmark", "--checkpoint", ckpt, "--data", toy]
+    code, out, err = run_cli(capsys, *base, "--split", "test", "-o", tmp_path / "bench", "--quick", "--target", "4",
+                             "--batch", "8", "--rounds", "1")
     # the toy dataset holds no test scenes: one clear line, exit 2
-    assert p.returncode == 2 and "no scenes in split 'test'" in p.stderr + p.stdout, p.stdout[-2000:] + p.stderr[-2000:]
-    p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "benchmark", "--checkpoint", str(ckpt), "--data", str(toy),
-                        "-o", str(tmp_path / "bad"), "--contact-radius", "0"], capture_output=True, text=True, env=env,
-                       timeout=600)
-    assert p.returncode == 2 and "--contact-radius" in p.stderr + p.stdout and "above 0" in p.stderr + p.stdout, \
-        p.stdout[-2000:] + p.stderr[-2000:]
+    assert code == 2 and "no scenes in split 'test'" in err + out, out[-2000:] + err[-2000:]
+    code, out, err = run_cli(capsys, *base, "-o", tmp_path / "bad", "--contact-radius", "0")
+    assert code == 2 and "--contact-radius" in err + out and "above 0" in err + out, out[-2000:] + err[-2000:]
     assert not (tmp_path / "bad").exists()  # refused before anything is written
-    p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", "benchmark", "--checkpoint", str(ckpt), "--data", str(toy),
-                        "--split", "all", "-o", str(tmp_path / "bench"), "--quick", "--target", "4", "--batch", "8",
-                        "--rounds", "1", "--scenes", "2", "--steps", "4", "--method", "heun", "--guidance", "1.5",
-                        "--min-occupancy", "1", "--gripper", "franka", "--no-collision-guidance", "--no-contact-guidance",
-                        "--all-scenes", "--contact-min", "10", "--contact-radius", "0.005", "--contact-lr", "0.01",
-                        "--collision-lr", "0.002", "--collision-rot-lr", "0.02", "--collision-joint-lr", "0.1",
-                        "--collision-iters", "10"],
-                       capture_output=True, text=True, env=env, timeout=600)
-    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
-    assert "| franka | 2 |" in p.stdout and (tmp_path / "bench" / "benchmark.md").is_file()
+    code, out, err = run_cli(capsys, *base, "--split", "all", "-o", tmp_path / "bench", "--quick", "--target", "4",
+                             "--batch", "8", "--rounds", "1", "--scenes", "2", "--steps", "4", "--method", "heun",
+                             "--guidance", "1.5", "--min-occupancy", "1", "--gripper", "franka", "--no-collision-guidance",
+                             "--no-contact-guidance", "--all-scenes", "--contact-min", "10", "--contact-radius", "0.005",
+                             "--contact-lr", "0.01", "--collision-lr", "0.002", "--collision-rot-lr", "0.02",
+                             "--collision-joint-lr", "0.1", "--collision-iters", "10")
+    assert code == 0, out[-2000:] + err[-2000:]
+    assert "| franka | 2 |" in out and (tmp_path / "bench" / "benchmark.md").is_file()
     assert list((tmp_path / "runs").glob("benchmark-*.mcap"))
     rep = json.loads((tmp_path / "bench" / "benchmark.json").read_text())
     r = rep["grippers"]["franka"]
@@ -285,30 +277,25 @@ def test_a_grippers_spec_sets_its_collision_guidance(trained, tmp_path, monkeypa
     assert not (tmp_path / "bad").exists()  # refused before anything is written
 
 
-def test_sample_stores_each_grasps_occupancy_and_min_occupancy_drops_empty_ones(trained, tmp_path):
-    import os
-    import subprocess
-    import sys
-
+def test_sample_stores_each_grasps_occupancy_and_min_occupancy_drops_empty_ones(trained, tmp_path, capsys, monkeypatch):
     from kinflow.core import Dataset, GraspSet
     from kinflow.core.train import closing_occupancy
 
     toy, ckpt, _ = trained
     scene = toy / "scenes" / "scene_000000.json"
-    env = {**os.environ, "KINFLOW_RUNS": str(tmp_path / "runs"), "COLUMNS": "200"}
-    base = [sys.executable, "-m", "kinflow.core.cli", "sample", "--checkpoint", str(ckpt), "--scene", str(scene),
-            "--gripper", "franka", "-n", "16", "--steps", "4"]
-    p = subprocess.run([*base, "-o", str(tmp_path / "all.npz")], capture_output=True, text=True, env=env, timeout=600)
-    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    monkeypatch.setenv("KINFLOW_RUNS", str(tmp_path / "runs"))
+    monkeypatch.setenv("COLUMNS", "200")
+    base = ["sample", "--checkpoint", ckpt, "--scene", scene, "--gripper", "franka", "-n", "16", "--steps", "4"]
+    code, out, err = run_cli(capsys, *base, "-o", tmp_path / "all.npz")
+    assert code == 0, out[-2000:] + err[-2000:]
     every = GraspSet.load(tmp_path / "all.npz")
     ds = Dataset(toy)
     table = ds.scene("scene_000000").table
     occ = closing_occupancy(every, ds.cloud("scene_000000").points, table_height=table.height if table else None)
     assert len(every) == 16 and list(every.extra["closing_occupancy"]) == list(occ)
     need = max(1, int(np.median(occ)))
-    p = subprocess.run([*base, "--min-occupancy", str(need), "-o", str(tmp_path / "kept.npz")], capture_output=True,
-                       text=True, env=env, timeout=600)
-    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    code, out, err = run_cli(capsys, *base, "--min-occupancy", need, "-o", tmp_path / "kept.npz")
+    assert code == 0, out[-2000:] + err[-2000:]
     kept = GraspSet.load(tmp_path / "kept.npz")
     assert len(kept) == int((occ >= need).sum()) and (kept.extra["closing_occupancy"] >= need).all()
-    assert f"{16 - len(kept)} of 16 dropped" in " ".join(p.stdout.split())
+    assert f"{16 - len(kept)} of 16 dropped" in " ".join(out.split())

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
 import signal
@@ -9,6 +11,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -22,12 +25,42 @@ ARGS = ["--gripper", "franka", "--scenes", "2", "--quick", "--candidates", "12",
         "--points", "2000", "--seed", "3", "--keep", "1500", "--test-fraction", "0.1", "--per-placement", "0"]
 
 
-def kinflow(*args, env_extra=None, timeout=900, check=True):
-    env = {**os.environ, "KINFLOW_RUNS": os.environ.get("KINFLOW_RUNS", "runs"), "COLUMNS": "160", **(env_extra or {})}
-    p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", *args], capture_output=True, text=True, env=env, timeout=timeout)
+class Ran(NamedTuple):
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def kinflow(*args, env_extra=None, timeout=900, check=True, fresh_process=False) -> Ran:
+    """``kinflow ARGS``: in this process (its compiled programs and loaded models are reused by the
+    next call, as a long-lived caller's would be), or in a fresh one where the process matters."""
+    env = {"KINFLOW_RUNS": os.environ.get("KINFLOW_RUNS", "runs"), "COLUMNS": "160", **(env_extra or {})}
+    if fresh_process:
+        p = subprocess.run([sys.executable, "-m", "kinflow.core.cli", *args], capture_output=True, text=True,
+                           env={**os.environ, **env}, timeout=timeout)
+        ran = Ran(p.returncode, p.stdout, p.stderr)
+    else:
+        from kinflow.core.cli import main
+
+        out, err, saved = io.StringIO(), io.StringIO(), {k: os.environ.get(k) for k in env}
+        os.environ.update(env)
+        try:
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                try:
+                    main([str(a) for a in args])
+                    code = 0
+                except SystemExit as e:
+                    code = e.code if isinstance(e.code, int) else int(e.code is not None)
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+        ran = Ran(code, out.getvalue(), err.getvalue())
     if check:
-        assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
-    return p
+        assert ran.returncode == 0, ran.stdout[-3000:] + ran.stderr[-3000:]
+    return ran
 
 
 def content(root: Path) -> dict[str, object]:
@@ -314,7 +347,7 @@ def test_units_in_parallel_processes_give_the_same_dataset(reference_dataset, tm
                       'points = 2000\nseed = 99\nkeep = 1500\ntest_fraction = 0.1\nper_placement = 0\n'
                       '[scenes_per_gripper]\nviperx = 1\n[per_placement_per_gripper]\nviperx = 4\nfranka = 0\n')
     root = tmp_path / "data"
-    kinflow("datagen", "--recipe", str(recipe), "--seed", "3", "-o", str(root), "--jobs", "2")
+    kinflow("datagen", "--recipe", str(recipe), "--seed", "3", "-o", str(root), "--jobs", "2", fresh_process=True)
     got, ref = content(root), content(reference_dataset)
     assert {k: v for k, v in got.items() if "viperx" not in k and k not in ("datagen.json", "manifest.json")} == \
         {k: v for k, v in ref.items() if k not in ("datagen.json", "manifest.json")}
@@ -340,7 +373,8 @@ def test_units_in_parallel_processes_give_the_same_dataset(reference_dataset, tm
 def test_ray_local_cluster_gives_the_same_dataset(reference_dataset, tmp_path):
     pytest.importorskip("ray")
     root = tmp_path / "data"
-    kinflow("datagen", *ARGS, "-o", str(root), "--ray", "local", env_extra={"RAY_DISABLE_IMPORT_WARNING": "1"})
+    kinflow("datagen", *ARGS, "-o", str(root), "--ray", "local", env_extra={"RAY_DISABLE_IMPORT_WARNING": "1"},
+            fresh_process=True)
     assert content(root) == content(reference_dataset)
 
 
