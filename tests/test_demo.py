@@ -43,7 +43,7 @@ def demo_run(tmp_path_factory):
                         "--grippers", ",".join(GRIPPERS),
                         "--minutes", "0.4", "--candidates", "32", "--points", "768", "--samples", str(N),
                         "--fresh-scenes", str(FRESH), "--fresh-target", str(FRESH_TARGET),
-                        "--shipped-grippers", ",".join(SHIPPED)],
+                        "--shipped-grippers", ",".join(SHIPPED), "--model", "tiny"],
                        capture_output=True, text=True, env=env, timeout=1500)
     assert p.returncode == 0, p.stdout[-4000:] + p.stderr[-4000:]
     return out, p.stdout
@@ -68,6 +68,7 @@ def test_demo_writes_a_complete_report(demo_run):
     assert rep["data"]["scenes"] == ["scene_000000", "scene_000001", "scene_000002"]
     assert rep["training"]["steps"] > 0 and np.isfinite(rep["training"]["final_loss"])
     assert rep["training"]["init"] is None  # 768-point clouds: no installed model has this network
+    assert rep["training"]["model"] == "tiny" == rep["config"]["model"]  # --model reached the short pipeline
     assert "from random weights" in (out / "report" / "README.md").read_text()
 
     # both grippers sampled and evaluated, plain and guided; the printed lines say the same
@@ -249,6 +250,12 @@ def test_demo_gpu_without_a_gpu_backend(capsys, tmp_path, _cli_env):
         pytest.skip("JAX has a GPU here; the check under test is for machines without one")
     code, text = _cli(capsys, "demo", "-o", str(tmp_path / "d"), "--device", "gpu")
     assert code == 2 and "Invalid value for '--device': JAX has no GPU backend here" in text
+    assert not (tmp_path / "d").exists()
+
+
+def test_demo_bad_model(capsys, tmp_path, _cli_env):
+    code, text = _cli(capsys, "demo", "-o", str(tmp_path / "d"), "--model", "huge")
+    assert code == 2 and "Invalid value for '--model'" in text and "'huge' is not one of 'tiny', 'small', 'reference'" in text
     assert not (tmp_path / "d").exists()
 
 

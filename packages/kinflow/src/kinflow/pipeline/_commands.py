@@ -23,6 +23,12 @@ class Device(enum.StrEnum):
     gpu = "gpu"
 
 
+class Model(enum.StrEnum):
+    tiny = "tiny"
+    small = "small"
+    reference = "reference"
+
+
 def _demo_grippers(arg: str, option: str = "--grippers") -> tuple[str, ...]:
     """--grippers (or ``option``): known names with joints, each once, in the given order."""
     from kinflow.core import KinflowError, registry
@@ -80,6 +86,9 @@ def demo(
                                          "models are judged for on the fresh scenes (default: every gripper with joints)"),
     from_scratch: bool = typer.Option(False, "--from-scratch", help="train from random weights (default: fine-tune "
                                       "the installed model of the same network when there is one)"),
+    model: Optional[Model] = typer.Option(None, "--model", case_sensitive=False, help="the short pipeline's network: "
+                                          "tiny (sees little; compiles fastest), small or reference (default small; "
+                                          "reference with --device gpu)"),
 ) -> None:
     """The installed models on fresh scenes (paper protocol), then the whole pipeline, small: scenes →
     grasp data → training → sampling → evaluation → report."""
@@ -98,7 +107,7 @@ def demo(
         cfg = DemoConfig.for_device(device.value, scenes=scenes, grippers=names, minutes=minutes, seed=seed,
                                     candidates=candidates, points=points, samples=samples, min_held=min_held,
                                     fresh_scenes=fresh_scenes, fresh_target=fresh_target, from_scratch=from_scratch,
-                                    shipped_grippers=shipped)
+                                    shipped_grippers=shipped, model=model.value if model else None)
     except ValidationError as exc:
         e = exc.errors()[0]
         field = str(e["loc"][0]) if e["loc"] else "points"
