@@ -32,6 +32,33 @@ def run_cli(capsys, *args) -> tuple[int, str, str]:
     return code, out.out, out.err
 
 
+def run_cli_captured(*args, env: dict[str, str] | None = None) -> tuple[int, str, str]:
+    """``kinflow ARGS`` in this process without pytest's capsys (fixtures, helpers): (exit code,
+    stdout, stderr), with ``env`` set for the call and restored after."""
+    import contextlib
+    import io
+
+    from kinflow.core.cli import main
+
+    env = env or {}
+    out, err, saved = io.StringIO(), io.StringIO(), {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                main([str(a) for a in args])
+                code = 0
+            except SystemExit as e:
+                code = e.code if isinstance(e.code, int) else int(e.code is not None)
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    return code, out.getvalue(), err.getvalue()
+
+
 def gripper_names() -> list[str]:
     from kinflow.core import registry
 

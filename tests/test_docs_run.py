@@ -11,9 +11,7 @@ package's and plugin's README; a command written in prose is checked by name onl
 from __future__ import annotations
 
 import ast
-import contextlib
 import dataclasses
-import io
 import json
 import re
 import shutil
@@ -23,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from doc_sources import COMMANDS, PY_DOCS, REPO, DocCommand, blocks, command_tree, options, rel, resolve, run_cli
+from kinflow_testing import run_cli_captured
 
 _SHAPE = re.compile(r"#\s*\((\d+(?:,\s*\d+)*),?\)\s*$")
 
@@ -244,16 +243,8 @@ class Workspace:
 
 
 def _run_captured(argv) -> tuple:
-    from kinflow.core.cli import main
-
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
-        try:
-            main(list(argv))
-            code = 0
-        except SystemExit as e:
-            code = e.code
-    return code, buf.getvalue()
+    code, out, err = run_cli_captured(*argv)
+    return code, out + err
 
 
 def _work_in_copy(src: Path, tmp_path: Path, monkeypatch) -> Path:

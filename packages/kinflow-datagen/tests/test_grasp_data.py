@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import os
 import signal
@@ -15,6 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 import pytest
+from kinflow_testing import run_cli_captured
 
 from kinflow.core import GraspSet
 from kinflow.core._dataset import Dataset, DatasetError
@@ -40,24 +39,7 @@ def kinflow(*args, env_extra=None, timeout=900, check=True, fresh_process=False)
                            env={**os.environ, **env}, timeout=timeout)
         ran = Ran(p.returncode, p.stdout, p.stderr)
     else:
-        from kinflow.core.cli import main
-
-        out, err, saved = io.StringIO(), io.StringIO(), {k: os.environ.get(k) for k in env}
-        os.environ.update(env)
-        try:
-            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-                try:
-                    main([str(a) for a in args])
-                    code = 0
-                except SystemExit as e:
-                    code = e.code if isinstance(e.code, int) else int(e.code is not None)
-        finally:
-            for k, v in saved.items():
-                if v is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = v
-        ran = Ran(code, out.getvalue(), err.getvalue())
+        ran = Ran(*run_cli_captured(*args, env=env))
     if check:
         assert ran.returncode == 0, ran.stdout[-3000:] + ran.stderr[-3000:]
     return ran
